@@ -1,0 +1,349 @@
+//! Commands a client sends to `mimicd` (request-response) and the replies.
+
+use iceoryx2::prelude::ZeroCopySend;
+use crate::goal::{GoalForm, GoalSpace, MotionGoal, Rejection, ValidGoal};
+use crate::{wire_enum, Header, MAX_WAYPOINTS, NUM_JOINTS};
+
+wire_enum! {
+    /// What a command asks for.
+    CommandKind {
+        /// Start a motion goal (preempts a running one smoothly).
+        Move = 1 => "move",
+        /// Brake to rest within the limits; the goal is aborted.
+        Stop = 2 => "stop",
+        /// Fastest stop within the limits, then reject motion until `Reset`.
+        Estop = 3 => "estop",
+        /// Leave `estopped` or `faulted`; the generator restarts from the
+        /// measured state.
+        Reset = 4 => "reset",
+    }
+}
+
+wire_enum! {
+    /// Why a command was rejected. Codes are stable.
+    RejectReason {
+        /// The magic number is not `MIMC`.
+        BadMagic = 1 => "bad_magic",
+        /// The contract version differs from the daemon's.
+        BadVersion = 2 => "bad_version",
+        /// Unknown command kind.
+        UnknownCommand = 3 => "unknown_command",
+        /// Unknown goal space.
+        UnknownGoalSpace = 4 => "unknown_goal_space",
+        /// Unknown goal form.
+        UnknownGoalForm = 5 => "unknown_goal_form",
+        /// A goal without waypoints or coefficients.
+        NoWaypoints = 6 => "no_waypoints",
+        /// More than `MAX_WAYPOINTS` waypoints (or DCT samples).
+        TooManyWaypoints = 7 => "too_many_waypoints",
+        /// More than `MAX_DCT_COEFFS` coefficients per axis.
+        TooManyCoefficients = 8 => "too_many_coefficients",
+        /// DCT sample count smaller than the coefficient count or than 2, or
+        /// set on a waypoint goal.
+        BadSampleCount = 9 => "bad_sample_count",
+        /// A NaN or infinite value.
+        NonFinite = 10 => "non_finite",
+        /// Duration zero, negative or above `MAX_DURATION_S`.
+        BadDuration = 11 => "bad_duration",
+        /// A value beyond what the contract can mean (e.g. 1 km).
+        OutOfRange = 12 => "out_of_range",
+        /// A joint waypoint outside the configured joint range.
+        JointLimit = 13 => "joint_limit",
+        /// A plane waypoint (or the path between) the arm cannot reach.
+        Unreachable = 14 => "unreachable",
+        /// The daemon is e-stopped: reset first.
+        Estopped = 15 => "estopped",
+        /// The daemon is faulted: reset first.
+        Faulted = 16 => "faulted",
+        /// An axis the goal space does not use holds a non-zero value.
+        UnusedFieldSet = 17 => "unused_field_set",
+        /// The daemon is shutting down.
+        ShuttingDown = 18 => "shutting_down",
+    }
+}
+
+impl RejectReason {
+    /// A sentence for a person: what is wrong and what to do.
+    pub const fn describe(self) -> &'static str {
+        match self {
+            RejectReason::BadMagic => "payload magic is not MIMC: the sender does not speak the mimic contract",
+            RejectReason::BadVersion => "contract version mismatch: rebuild the client against this daemon's mimic-shm-types",
+            RejectReason::UnknownCommand => "unknown command kind",
+            RejectReason::UnknownGoalSpace => "unknown goal space (expected joint or plane)",
+            RejectReason::UnknownGoalForm => "unknown goal form (expected waypoints or dct)",
+            RejectReason::NoWaypoints => "goal has no waypoints or coefficients",
+            RejectReason::TooManyWaypoints => "too many waypoints (more than MAX_WAYPOINTS = 256)",
+            RejectReason::TooManyCoefficients => "too many DCT coefficients per axis (more than MAX_DCT_COEFFS = 64)",
+            RejectReason::BadSampleCount => "bad DCT sample count (need at least max(2, coefficients), and 0 for waypoint goals)",
+            RejectReason::NonFinite => "a value is NaN or infinite",
+            RejectReason::BadDuration => "duration must be > 0 and <= 3600 s",
+            RejectReason::OutOfRange => "a value is far outside anything the arm can mean",
+            RejectReason::JointLimit => "a joint waypoint is outside the configured joint range",
+            RejectReason::Unreachable => "a plane waypoint is out of the arm's reach in the end-effector plane",
+            RejectReason::Estopped => "daemon is e-stopped: send reset first",
+            RejectReason::Faulted => "daemon is faulted: check the fault, then send reset",
+            RejectReason::UnusedFieldSet => "a value is set on an axis the goal space does not use",
+            RejectReason::ShuttingDown => "daemon is shutting down",
+        }
+    }
+}
+
+/// A request on `<prefix>/command`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("mimic::CommandRequest.v1")]
+#[repr(C)]
+pub struct CommandRequest {
+    /// Magic and version.
+    pub header: Header,
+    /// [`CommandKind`] code.
+    pub kind: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// Chosen by the client, echoed in the reply and in goal events.
+    pub request_id: u64,
+    /// The goal, for [`CommandKind::Move`]; ignored otherwise.
+    pub goal: MotionGoal,
+}
+
+/// A command whose every field has been checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command<'a> {
+    /// Start this goal.
+    Move(ValidGoal<'a>),
+    /// Brake to rest.
+    Stop,
+    /// Emergency stop.
+    Estop,
+    /// Leave estopped or faulted.
+    Reset,
+}
+
+impl CommandRequest {
+    /// A request of `kind` without a goal.
+    pub const fn new(kind: CommandKind, request_id: u64) -> Self {
+        CommandRequest {
+            header: Header::CURRENT,
+            kind: kind.code(),
+            reserved: 0,
+            request_id,
+            goal: MotionGoal::zeroed(),
+        }
+    }
+
+    /// A waypoint move in the end-effector plane (`[x, y]`, metres).
+    pub fn plane_move(
+        request_id: u64,
+        duration_s: f64,
+        waypoints: &[[f64; 2]],
+    ) -> Result<Self, Rejection> {
+        let mut req = CommandRequest::new(CommandKind::Move, request_id);
+        req.goal.space = GoalSpace::Plane.code();
+        req.goal.form = GoalForm::Waypoints.code();
+        req.goal.duration_s = duration_s;
+        if waypoints.len() > MAX_WAYPOINTS {
+            return Err(Rejection::new(crate::RejectReason::TooManyWaypoints));
+        }
+        req.goal.count = waypoints.len() as u32;
+        for (row, p) in req.goal.points.iter_mut().zip(waypoints) {
+            row[0] = p[0];
+            row[1] = p[1];
+        }
+        req.validate()?;
+        Ok(req)
+    }
+
+    /// A waypoint move in joint space (radians).
+    pub fn joint_move(
+        request_id: u64,
+        duration_s: f64,
+        waypoints: &[[f64; NUM_JOINTS]],
+    ) -> Result<Self, Rejection> {
+        let mut req = CommandRequest::new(CommandKind::Move, request_id);
+        req.goal.space = GoalSpace::Joint.code();
+        req.goal.form = GoalForm::Waypoints.code();
+        req.goal.duration_s = duration_s;
+        if waypoints.len() > MAX_WAYPOINTS {
+            return Err(Rejection::new(crate::RejectReason::TooManyWaypoints));
+        }
+        req.goal.count = waypoints.len() as u32;
+        req.goal.points[..waypoints.len()].copy_from_slice(waypoints);
+        req.validate()?;
+        Ok(req)
+    }
+
+    /// A DCT move: `coeffs[axis][k]` is coefficient `k` of `axis` (2 axes for
+    /// the plane, 6 for joints), decoded to `samples` waypoints.
+    pub fn dct_move(
+        request_id: u64,
+        space: GoalSpace,
+        duration_s: f64,
+        samples: usize,
+        coeffs: &[&[f64]],
+    ) -> Result<Self, Rejection> {
+        let mut req = CommandRequest::new(CommandKind::Move, request_id);
+        req.goal.space = space.code();
+        req.goal.form = GoalForm::Dct.code();
+        req.goal.duration_s = duration_s;
+        req.goal.samples = samples.min(u32::MAX as usize) as u32;
+        if coeffs.len() != space.axes() {
+            return Err(Rejection::new(crate::RejectReason::UnusedFieldSet));
+        }
+        let m = coeffs.iter().map(|c| c.len()).max().unwrap_or(0);
+        if m > MAX_WAYPOINTS {
+            return Err(Rejection::new(crate::RejectReason::TooManyCoefficients));
+        }
+        req.goal.count = m as u32;
+        for (axis, c) in coeffs.iter().enumerate() {
+            for (k, &v) in c.iter().enumerate() {
+                req.goal.points[k][axis] = v;
+            }
+        }
+        req.validate()?;
+        Ok(req)
+    }
+
+    /// Validates every field a peer controls.
+    pub fn validate(&self) -> Result<Command<'_>, Rejection> {
+        self.header.check()?;
+        let kind = CommandKind::from_code(self.kind)
+            .ok_or(Rejection::new(RejectReason::UnknownCommand))?;
+        Ok(match kind {
+            CommandKind::Move => Command::Move(self.goal.validate()?),
+            CommandKind::Stop => Command::Stop,
+            CommandKind::Estop => Command::Estop,
+            CommandKind::Reset => Command::Reset,
+        })
+    }
+}
+
+wire_enum! {
+    /// Whether a command was accepted.
+    ReplyStatus {
+        /// Accepted; it took effect at `cycle`.
+        Accepted = 1 => "accepted",
+        /// Rejected for `reason`.
+        Rejected = 2 => "rejected",
+    }
+}
+
+/// The daemon's reply to a [`CommandRequest`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("mimic::CommandReply.v1")]
+#[repr(C)]
+pub struct CommandReply {
+    /// Magic and version.
+    pub header: Header,
+    /// [`ReplyStatus`] code.
+    pub status: u32,
+    /// [`RejectReason`] code when rejected, 0 when accepted.
+    pub reason: u32,
+    /// The request's `request_id`.
+    pub request_id: u64,
+    /// Id of the goal a move started (0 for other commands or rejections).
+    pub goal_id: u64,
+    /// Control cycle at which the command took effect (or was rejected).
+    pub cycle: u64,
+    /// Index of the offending waypoint, coefficient or joint; `u32::MAX` if none.
+    pub index: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+impl CommandReply {
+    /// Marker for "no index" in [`CommandReply::index`].
+    pub const NO_INDEX: u32 = u32::MAX;
+
+    /// An acceptance.
+    pub const fn accepted(request_id: u64, goal_id: u64, cycle: u64) -> Self {
+        CommandReply {
+            header: Header::CURRENT,
+            status: ReplyStatus::Accepted.code(),
+            reason: 0,
+            request_id,
+            goal_id,
+            cycle,
+            index: Self::NO_INDEX,
+            reserved: 0,
+        }
+    }
+
+    /// A rejection.
+    pub const fn rejected(request_id: u64, rejection: Rejection, cycle: u64) -> Self {
+        CommandReply {
+            header: Header::CURRENT,
+            status: ReplyStatus::Rejected.code(),
+            reason: rejection.reason.code(),
+            request_id,
+            goal_id: 0,
+            cycle,
+            index: match rejection.index {
+                Some(i) => i,
+                None => Self::NO_INDEX,
+            },
+            reserved: 0,
+        }
+    }
+
+    /// Decodes the outcome: `Ok(())` if accepted, the rejection otherwise.
+    /// A reply that is itself malformed is reported as such.
+    pub fn outcome(&self) -> Result<(), Rejection> {
+        self.header.check()?;
+        match ReplyStatus::from_code(self.status) {
+            Some(ReplyStatus::Accepted) => Ok(()),
+            Some(ReplyStatus::Rejected) => Err(Rejection {
+                reason: RejectReason::from_code(self.reason)
+                    .unwrap_or(RejectReason::UnknownCommand),
+                index: (self.index != Self::NO_INDEX).then_some(self.index),
+            }),
+            None => Err(Rejection::new(RejectReason::UnknownCommand)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::MAGIC;
+
+    #[test]
+    fn constructors_build_valid_requests() {
+        assert!(CommandRequest::plane_move(1, 1.0, &[[0.6, 0.0]]).is_ok());
+        assert!(CommandRequest::joint_move(2, 1.0, &[[0.0; 6]]).is_ok());
+        let x = [3.0, 0.1, 0.0];
+        let y = [0.0, 0.2];
+        let req = CommandRequest::dct_move(3, GoalSpace::Plane, 2.0, 20, &[&x, &y]).unwrap();
+        assert_eq!(req.goal.count, 3);
+        assert_eq!(req.goal.points[1], [0.1, 0.2, 0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn header_and_kind_are_checked_first() {
+        let mut req = CommandRequest::new(CommandKind::Stop, 1);
+        assert_eq!(req.validate(), Ok(Command::Stop));
+        req.kind = 77;
+        assert_eq!(req.validate().unwrap_err().reason, RejectReason::UnknownCommand);
+        req.header.magic = MAGIC.swap_bytes();
+        assert_eq!(req.validate().unwrap_err().reason, RejectReason::BadMagic);
+    }
+
+    #[test]
+    fn reply_round_trips_its_outcome() {
+        assert_eq!(CommandReply::accepted(1, 2, 3).outcome(), Ok(()));
+        let r = Rejection::at(RejectReason::Unreachable, 4);
+        assert_eq!(CommandReply::rejected(1, r, 3).outcome(), Err(r));
+        let r = Rejection::new(RejectReason::Estopped);
+        assert_eq!(CommandReply::rejected(1, r, 3).outcome(), Err(r));
+    }
+
+    #[test]
+    fn every_reason_has_a_distinct_code_and_name() {
+        for (i, a) in RejectReason::ALL.iter().enumerate() {
+            assert_eq!(RejectReason::from_code(a.code()), Some(*a));
+            for b in &RejectReason::ALL[i + 1..] {
+                assert_ne!(a.code(), b.code());
+                assert_ne!(a.name(), b.name());
+            }
+        }
+        assert_eq!(RejectReason::from_code(0), None);
+    }
+}

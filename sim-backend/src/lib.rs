@@ -1,0 +1,1 @@
+//! placeholder until the sim helper writes it
