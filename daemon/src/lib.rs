@@ -1,0 +1,42 @@
+//! `mimicd`, the deterministic fixed-rate control daemon of mimic, as a library.
+//!
+//! Where to start reading: [`controller::Controller`] is one control cycle
+//! (state machine, goal sampling, smoothing, limit monitor, backend write)
+//! with no IPC and no clock; [`runtime`] wraps it in the loop that talks to
+//! shared memory and keeps time; [`client::Client`] is the handle the CLI,
+//! the tests and the learner use to talk to a running daemon.
+//!
+//! ```
+//! use mimic_daemon::backend::{Backend, SimBackend};
+//! use mimic_daemon::config::DaemonConfig;
+//! use mimic_daemon::controller::Controller;
+//! use mimic_shm_types::{CommandRequest, Mode};
+//!
+//! // A controller over the simulated arm, driven in-process, cycle by cycle.
+//! let config = DaemonConfig::default();
+//! let mut backend = SimBackend::new(config.sim);
+//! let initial = backend.start().unwrap();
+//! let mut controller = Controller::new(&config, backend, initial);
+//! let request = CommandRequest::plane_move(1, 1.0, &[[0.70, 0.10]]).unwrap();
+//! controller.begin_cycle();
+//! assert!(controller.handle_command(&request).outcome().is_ok());
+//! controller.end_cycle();
+//! while controller.mode() == Mode::Moving {
+//!     controller.begin_cycle();
+//!     controller.end_cycle();
+//! }
+//! let ee = controller.sample().ee;
+//! assert!((ee[0] - 0.70).abs() < 1e-4 && (ee[1] - 0.10).abs() < 1e-4);
+//! ```
+#![deny(missing_docs)]
+
+pub mod backend;
+pub mod client;
+pub mod clock;
+pub mod config;
+pub mod controller;
+pub mod events;
+pub mod generator;
+pub mod ipc;
+pub mod monitor;
+pub mod reference;

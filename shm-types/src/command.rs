@@ -59,6 +59,8 @@ wire_enum! {
         UnusedFieldSet = 17 => "unused_field_set",
         /// The daemon is shutting down.
         ShuttingDown = 18 => "shutting_down",
+        /// Reset while the arm is still braking: wait until it is at rest.
+        StillBraking = 19 => "still_braking",
     }
 }
 
@@ -84,6 +86,7 @@ impl RejectReason {
             RejectReason::Faulted => "daemon is faulted: check the fault, then send reset",
             RejectReason::UnusedFieldSet => "a value is set on an axis the goal space does not use",
             RejectReason::ShuttingDown => "daemon is shutting down",
+            RejectReason::StillBraking => "the arm is still braking: send reset again once it is at rest",
         }
     }
 }

@@ -1,0 +1,549 @@
+//! The controller: one control cycle, without any IPC or clock.
+//!
+//! A cycle is three calls, in this order:
+//!
+//! 1. [`Controller::begin_cycle`] reads the backend's measured state;
+//! 2. [`Controller::handle_command`] for each command taken from shared memory
+//!    this cycle (validated here; the cycle number in the reply is the cycle at
+//!    which it took effect);
+//! 3. [`Controller::end_cycle`] runs the state machine, samples the active goal,
+//!    smooths it, checks the result with the independent limit monitor, writes
+//!    the setpoint to the backend and fills the state sample.
+//!
+//! Everything is preallocated in [`Controller::new`]; the three calls neither
+//! allocate, lock, block nor panic. The same commands at the same cycle numbers
+//! give bit-identical setpoints: nothing here reads a clock.
+
+use mimic_shm_types::{
+    AbortReason, Command, CommandReply, CommandRequest, FaultCode, GoalEvent, GoalEventKind,
+    GoalSpace, Header, Joints, LimitSet, MAX_WAYPOINTS, Mode, NUM_JOINTS, RejectReason,
+    StateSample, ValidGoal, goal::Rejection,
+};
+use mimic_sim::{EePlane, JointLimits, Kinematics};
+
+use crate::backend::{Backend, Measured};
+use crate::config::DaemonConfig;
+use crate::events::EventQueue;
+use crate::generator::{BrakeKind, MotionGenerator, SetpointState, StepStatus};
+use crate::monitor::{LimitMonitor, Violation};
+use crate::reference::ReferencePath;
+
+/// A plane reference whose inverse kinematics implies more than this multiple
+/// of a joint's velocity limit has switched IK branch (a singularity on the
+/// path): the goal is aborted instead of followed.
+const BRANCH_JUMP_FACTOR: f64 = 4.0;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// Following the reference.
+    Tracking,
+    /// Setpoint at the end at rest; waiting for the measured joints, for this
+    /// many cycles so far.
+    Settling(u64),
+}
+
+#[derive(Debug, Clone)]
+struct ActiveGoal {
+    id: u64,
+    request_id: u64,
+    space: GoalSpace,
+    path: ReferencePath,
+    /// Reference time of the last sample, seconds since the goal started.
+    t: f64,
+    /// Joint reference of the last cycle and its velocity (plane goals).
+    ik_prev: Joints,
+    ik_prev_vel: Joints,
+    /// Reference velocity of the last cycle (joint goals).
+    ref_prev_vel: Joints,
+    phase: Phase,
+}
+
+/// The control state machine over one backend.
+#[derive(Debug)]
+pub struct Controller<B: Backend> {
+    backend: B,
+    dt: f64,
+    limits: LimitSet,
+    kinematics: Kinematics,
+    joint_limits: JointLimits,
+    plane: EePlane,
+    settle_tolerance: f64,
+    settle_cycles: u64,
+    max_consecutive_misses: u32,
+    generator: MotionGenerator,
+    monitor: LimitMonitor,
+    mode: Mode,
+    fault: FaultCode,
+    fault_joint: u32,
+    cycle: u64,
+    measured: Measured,
+    goal: ActiveGoal,
+    goal_active: bool,
+    candidate: ReferencePath,
+    waypoints: [Joints; MAX_WAYPOINTS],
+    next_goal_id: u64,
+    last_goal_id: u64,
+    events: EventQueue,
+    sample: StateSample,
+    deadline_misses: u64,
+    consecutive_misses: u32,
+    shutting_down: bool,
+    last_violation: Option<Violation>,
+}
+
+impl<B: Backend> Controller<B> {
+    /// Builds the controller; `initial` is what the backend measured at start.
+    pub fn new(config: &DaemonConfig, backend: B, initial: Measured) -> Self {
+        let dt = config.period_s();
+        let sim = &config.sim;
+        let limits = LimitSet {
+            pos_min: sim.limits.min,
+            pos_max: sim.limits.max,
+            vel: config.limits.vel,
+            acc: config.limits.acc,
+            jerk: config.limits.jerk,
+        };
+        let q0 = initial.joints;
+        let mut sample = StateSample::zeroed();
+        sample.period_s = dt;
+        sample.limits = limits;
+        Controller {
+            backend,
+            dt,
+            limits,
+            kinematics: Kinematics::new(sim.geometry),
+            joint_limits: sim.limits,
+            plane: sim.plane,
+            settle_tolerance: config.settle_tolerance_rad,
+            settle_cycles: (config.settle_timeout_s / dt).ceil() as u64,
+            max_consecutive_misses: config.max_consecutive_misses,
+            generator: MotionGenerator::new(dt, &limits, q0),
+            monitor: LimitMonitor::new(limits, dt, q0),
+            mode: Mode::Idle,
+            fault: FaultCode::None,
+            fault_joint: u32::MAX,
+            cycle: 0,
+            measured: initial,
+            goal: ActiveGoal {
+                id: 0,
+                request_id: 0,
+                space: GoalSpace::Joint,
+                path: ReferencePath::default(),
+                t: 0.0,
+                ik_prev: q0,
+                ik_prev_vel: [0.0; NUM_JOINTS],
+                ref_prev_vel: [0.0; NUM_JOINTS],
+                phase: Phase::Tracking,
+            },
+            goal_active: false,
+            candidate: ReferencePath::default(),
+            waypoints: [[0.0; NUM_JOINTS]; MAX_WAYPOINTS],
+            next_goal_id: 1,
+            last_goal_id: 0,
+            events: EventQueue::default(),
+            sample,
+            deadline_misses: 0,
+            consecutive_misses: 0,
+            shutting_down: false,
+            last_violation: None,
+        }
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The current fault.
+    pub fn fault(&self) -> FaultCode {
+        self.fault
+    }
+
+    /// The next cycle's number (the number of cycles run so far).
+    pub fn cycle(&self) -> u64 {
+        self.cycle
+    }
+
+    /// The commanded state.
+    pub fn setpoint(&self) -> &SetpointState {
+        self.generator.state()
+    }
+
+    /// The last limit violation the monitor caught, if any.
+    pub fn last_violation(&self) -> Option<Violation> {
+        self.last_violation
+    }
+
+    /// The state sample of the last completed cycle.
+    pub fn sample(&self) -> &StateSample {
+        &self.sample
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
+
+    /// The backend, mutably (fault injection in tests).
+    pub fn backend_mut(&mut self) -> &mut B {
+        &mut self.backend
+    }
+
+    /// Takes the oldest goal event produced so far.
+    pub fn pop_event(&mut self) -> Option<GoalEvent> {
+        self.events.pop()
+    }
+
+    /// Goal events dropped because nobody drained them.
+    pub fn events_dropped(&self) -> u64 {
+        self.events.dropped()
+    }
+
+    /// True when no goal runs and the setpoint is at rest.
+    pub fn is_at_rest(&self) -> bool {
+        !self.goal_active && self.generator.state().is_at_rest()
+    }
+
+    /// True when the loop has something to do beyond holding still (a clock
+    /// may pace idle cycles slowly when this is false).
+    pub fn is_busy(&self) -> bool {
+        self.goal_active || !self.generator.state().is_at_rest()
+    }
+
+    /// Stops the arm for shutdown: the goal is aborted, the arm brakes, and
+    /// every later move is rejected.
+    pub fn request_shutdown(&mut self) {
+        self.shutting_down = true;
+        if self.goal_active {
+            self.abort_goal(AbortReason::Shutdown);
+        }
+        if self.mode == Mode::Moving {
+            self.mode = Mode::Stopping;
+        }
+    }
+
+    /// Records whether this cycle met its deadline; too many misses in a row
+    /// fault the daemon.
+    pub fn note_deadline(&mut self, missed: bool) {
+        if missed {
+            self.deadline_misses += 1;
+            self.consecutive_misses += 1;
+            if self.consecutive_misses >= self.max_consecutive_misses {
+                self.enter_fault(FaultCode::DeadlineMiss, None);
+            }
+        } else {
+            self.consecutive_misses = 0;
+        }
+    }
+
+    /// Records how long the cycle's own work took.
+    pub fn note_compute_ns(&mut self, ns: u64) {
+        self.sample.compute_ns = ns;
+    }
+
+    /// Step 1: read the measured state.
+    pub fn begin_cycle(&mut self) {
+        match self.backend.read() {
+            Ok(m) => self.measured = m,
+            Err(fault) => self.enter_fault(fault.code, fault.joint.map(usize::from)),
+        }
+    }
+
+    /// Step 2: one command from shared memory (untrusted).
+    pub fn handle_command(&mut self, request: &CommandRequest) -> CommandReply {
+        let request_id = request.request_id;
+        let result = match request.validate() {
+            Err(rejection) => Err(rejection),
+            Ok(Command::Move(goal)) => self.start_goal(request_id, &goal).map(|id| (id, ())),
+            Ok(Command::Stop) => {
+                if self.goal_active {
+                    self.abort_goal(AbortReason::Stopped);
+                }
+                if self.mode == Mode::Moving {
+                    self.mode = Mode::Stopping;
+                }
+                Ok((0, ()))
+            }
+            Ok(Command::Estop) => {
+                if self.goal_active {
+                    self.abort_goal(AbortReason::Estopped);
+                }
+                if self.mode != Mode::Faulted {
+                    self.mode = Mode::Estopped;
+                }
+                Ok((0, ()))
+            }
+            Ok(Command::Reset) => self.reset().map(|()| (0, ())),
+        };
+        match result {
+            Ok((goal_id, ())) => CommandReply::accepted(request_id, goal_id, self.cycle),
+            Err(rejection) => CommandReply::rejected(request_id, rejection, self.cycle),
+        }
+    }
+
+    fn reset(&mut self) -> Result<(), Rejection> {
+        if !matches!(self.mode, Mode::Estopped | Mode::Faulted) {
+            return Ok(());
+        }
+        if !self.generator.state().is_at_rest() {
+            return Err(Rejection::new(RejectReason::StillBraking));
+        }
+        if self.backend.clear_fault().is_err() {
+            return Err(Rejection::new(RejectReason::Faulted));
+        }
+        if let Ok(m) = self.backend.read() {
+            self.measured = m;
+        }
+        // Restart from where the arm is, never from where an old plan had got to.
+        let q = self.measured.joints;
+        self.generator.reset_to(q);
+        self.monitor.reset_to(q);
+        self.mode = Mode::Idle;
+        self.fault = FaultCode::None;
+        self.fault_joint = u32::MAX;
+        self.consecutive_misses = 0;
+        Ok(())
+    }
+
+    fn start_goal(&mut self, request_id: u64, goal: &ValidGoal<'_>) -> Result<u64, Rejection> {
+        if self.shutting_down {
+            return Err(Rejection::new(RejectReason::ShuttingDown));
+        }
+        match self.mode {
+            Mode::Estopped => return Err(Rejection::new(RejectReason::Estopped)),
+            Mode::Faulted => return Err(Rejection::new(RejectReason::Faulted)),
+            Mode::Idle | Mode::Moving | Mode::Stopping => {}
+        }
+        let n = goal.write_waypoints(&mut self.waypoints);
+        let current = self.generator.state().position;
+        let ik_start = match goal.space {
+            GoalSpace::Joint => {
+                for (i, w) in self.waypoints[..n].iter().enumerate() {
+                    if !self.joint_limits.contains(w) {
+                        return Err(Rejection::at(RejectReason::JointLimit, i));
+                    }
+                }
+                self.candidate.load(&current, &self.waypoints[..n], goal.duration_s);
+                current
+            }
+            GoalSpace::Plane => {
+                let flange = self.kinematics.forward(&current).translation;
+                let start = [flange[0], flange[1], 0.0, 0.0, 0.0, 0.0];
+                self.candidate.load(&start, &self.waypoints[..n], goal.duration_s);
+                self.check_plane_reach(&current)?
+            }
+        };
+        if self.goal_active {
+            self.abort_goal(AbortReason::Preempted);
+        }
+        let id = self.next_goal_id;
+        self.next_goal_id += 1;
+        self.last_goal_id = id;
+        core::mem::swap(&mut self.goal.path, &mut self.candidate);
+        self.goal.id = id;
+        self.goal.request_id = request_id;
+        self.goal.space = goal.space;
+        self.goal.t = 0.0;
+        self.goal.ik_prev = ik_start;
+        self.goal.ik_prev_vel = [0.0; NUM_JOINTS];
+        self.goal.ref_prev_vel = [0.0; NUM_JOINTS];
+        self.goal.phase = Phase::Tracking;
+        self.goal_active = true;
+        self.mode = Mode::Moving;
+        self.push_event(GoalEventKind::Started, AbortReason::None);
+        Ok(id)
+    }
+
+    /// Checks that the candidate plane path is reachable at its start, at every
+    /// waypoint and half-way between waypoints, following the IK branch from
+    /// the current joints. Returns the joints of the start point.
+    fn check_plane_reach(&self, current: &Joints) -> Result<Joints, Rejection> {
+        let path = &self.candidate;
+        let (p0, _) = path.sample(0.0);
+        let start = self
+            .kinematics
+            .inverse_nearest(&self.plane.pose(p0[0], p0[1]), current, &self.joint_limits)
+            .map_err(|_| Rejection::at(RejectReason::Unreachable, 0))?;
+        let n = path.waypoint_count();
+        let step = path.duration() / n as f64;
+        let mut q = start;
+        for i in 0..n {
+            for t in [(i as f64 + 0.5) * step, (i + 1) as f64 * step] {
+                let (p, _) = path.sample(t);
+                q = self
+                    .kinematics
+                    .inverse_nearest(&self.plane.pose(p[0], p[1]), &q, &self.joint_limits)
+                    .map_err(|_| Rejection::at(RejectReason::Unreachable, i))?;
+            }
+        }
+        Ok(start)
+    }
+
+    fn abort_goal(&mut self, reason: AbortReason) {
+        self.push_event(GoalEventKind::Aborted, reason);
+        self.goal_active = false;
+    }
+
+    fn push_event(&mut self, kind: GoalEventKind, reason: AbortReason) {
+        let ee = self.kinematics.forward(&self.measured.joints).translation;
+        self.events.push(GoalEvent {
+            header: Header::CURRENT,
+            kind: kind.code(),
+            reason: reason.code(),
+            goal_id: self.goal.id,
+            request_id: self.goal.request_id,
+            cycle: self.cycle,
+            time_s: self.cycle as f64 * self.dt,
+            joints: self.measured.joints,
+            ee,
+        });
+    }
+
+    fn enter_fault(&mut self, code: FaultCode, joint: Option<usize>) {
+        if self.mode == Mode::Faulted {
+            return;
+        }
+        if self.goal_active {
+            self.abort_goal(AbortReason::Fault);
+        }
+        self.mode = Mode::Faulted;
+        self.fault = code;
+        self.fault_joint = joint.map_or(u32::MAX, |j| j as u32);
+    }
+
+    /// Step 3: generate, check, write, publish.
+    pub fn end_cycle(&mut self) -> &StateSample {
+        let previous = *self.generator.state();
+        let stepped = match self.mode {
+            Mode::Idle => Ok(StepStatus::Reached),
+            Mode::Moving => self.step_goal(),
+            Mode::Stopping => {
+                let r = self.generator.brake(BrakeKind::Synchronised);
+                if r == Ok(StepStatus::Reached) {
+                    self.mode = Mode::Idle;
+                }
+                r
+            }
+            Mode::Estopped | Mode::Faulted => self.generator.brake(BrakeKind::Fastest),
+        };
+        if stepped.is_err() {
+            self.generator.restore(previous);
+            self.enter_fault(FaultCode::Generator, None);
+            let _ = self.generator.brake(BrakeKind::Fastest);
+        }
+        if let Err(violation) = self.monitor.check(&self.generator.state().position) {
+            // Never send a setpoint that breaks a limit: roll back, fault, and
+            // brake from the last good state; hold it if even that is refused.
+            self.last_violation = Some(violation);
+            self.enter_fault(violation.code, Some(violation.joint));
+            self.generator.restore(previous);
+            let braked = self.generator.brake(BrakeKind::Fastest);
+            if braked.is_err() || self.monitor.check(&self.generator.state().position).is_err() {
+                self.generator.restore(SetpointState::at_rest(previous.position));
+                self.monitor.reset_to(previous.position);
+            }
+        }
+        let setpoint = self.generator.state().position;
+        if let Err(fault) = self.backend.write(&setpoint, self.dt) {
+            self.enter_fault(fault.code, fault.joint.map(usize::from));
+        }
+        self.fill_sample();
+        self.cycle += 1;
+        &self.sample
+    }
+
+    fn step_goal(&mut self) -> Result<StepStatus, crate::generator::GeneratorError> {
+        if let Phase::Settling(waited) = self.goal.phase {
+            let settled = (0..NUM_JOINTS).all(|j| {
+                (self.measured.joints[j] - self.generator.state().position[j]).abs()
+                    <= self.settle_tolerance
+            });
+            if settled {
+                self.push_event(GoalEventKind::Finished, AbortReason::None);
+                self.goal_active = false;
+                self.mode = Mode::Idle;
+            } else if waited >= self.settle_cycles {
+                let joint = (0..NUM_JOINTS).max_by(|&a, &b| {
+                    let e = |j: usize| (self.measured.joints[j] - self.generator.state().position[j]).abs();
+                    e(a).total_cmp(&e(b))
+                });
+                self.enter_fault(FaultCode::FollowingError, joint);
+            } else {
+                self.goal.phase = Phase::Settling(waited + 1);
+            }
+            return Ok(StepStatus::Reached);
+        }
+        let t = self.goal.t + self.dt;
+        let (p, v) = self.goal.path.sample(t);
+        let (q, qd, qdd) = match self.goal.space {
+            GoalSpace::Joint => {
+                let mut a = [0.0; NUM_JOINTS];
+                for j in 0..NUM_JOINTS {
+                    a[j] = (v[j] - self.goal.ref_prev_vel[j]) / self.dt;
+                }
+                self.goal.ref_prev_vel = v;
+                (p, v, a)
+            }
+            GoalSpace::Plane => {
+                let pose = self.plane.pose(p[0], p[1]);
+                let q = match self
+                    .kinematics
+                    .inverse_nearest(&pose, &self.goal.ik_prev, &self.joint_limits)
+                {
+                    Ok(q) => q,
+                    Err(_) => return Ok(self.abort_unreachable()),
+                };
+                let mut qd = [0.0; NUM_JOINTS];
+                let mut qdd = [0.0; NUM_JOINTS];
+                for j in 0..NUM_JOINTS {
+                    qd[j] = (q[j] - self.goal.ik_prev[j]) / self.dt;
+                    qdd[j] = (qd[j] - self.goal.ik_prev_vel[j]) / self.dt;
+                    if qd[j].abs() > BRANCH_JUMP_FACTOR * self.limits.vel[j] {
+                        return Ok(self.abort_unreachable());
+                    }
+                }
+                if t >= self.goal.path.duration() {
+                    qd = [0.0; NUM_JOINTS];
+                    qdd = [0.0; NUM_JOINTS];
+                }
+                self.goal.ik_prev = q;
+                self.goal.ik_prev_vel = qd;
+                (q, qd, qdd)
+            }
+        };
+        self.goal.t = t;
+        let status = self.generator.track(&q, &qd, &qdd)?;
+        if status == StepStatus::Reached && t >= self.goal.path.duration() {
+            self.goal.phase = Phase::Settling(0);
+        }
+        Ok(status)
+    }
+
+    fn abort_unreachable(&mut self) -> StepStatus {
+        self.abort_goal(AbortReason::Unreachable);
+        self.mode = Mode::Stopping;
+        match self.generator.brake(BrakeKind::Synchronised) {
+            Ok(s) => s,
+            Err(_) => StepStatus::Working,
+        }
+    }
+
+    fn fill_sample(&mut self) {
+        let s = &mut self.sample;
+        let g = self.generator.state();
+        s.header = Header::CURRENT;
+        s.mode = self.mode.code();
+        s.fault = self.fault.code();
+        s.fault_joint = self.fault_joint;
+        s.cycle = self.cycle;
+        s.time_s = self.cycle as f64 * self.dt;
+        s.goal_id = self.last_goal_id;
+        s.joints = self.measured.joints;
+        s.joint_vel = self.measured.velocity;
+        s.setpoint = g.position;
+        s.setpoint_vel = g.velocity;
+        s.setpoint_acc = g.acceleration;
+        s.ee = self.kinematics.forward(&self.measured.joints).translation;
+        s.deadline_misses = self.deadline_misses;
+    }
+}

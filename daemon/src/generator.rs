@@ -1,0 +1,305 @@
+//! The jerk-limited online trajectory generator: Ruckig (the `rsruckig` crate)
+//! in two roles.
+//!
+//! - **Tracking** (`Trackig`): every cycle the reference state of the active
+//!   goal (position, velocity, acceleration at the *next* sample time) is the
+//!   target; Ruckig re-plans a time-optimal, jerk-limited trajectory from the
+//!   current setpoint state toward it and steps one period along it. A
+//!   reference the limits cannot follow is clamped into the reachable set, so
+//!   the output lags instead of breaking a limit; the joint ranges are given to
+//!   Ruckig as position limits.
+//! - **Braking** (`Ruckig`, velocity interface, target velocity and acceleration
+//!   zero): `stop` brakes with all joints time-synchronised (they come to rest
+//!   together, keeping the direction of motion), `estop` and faults brake every
+//!   joint on its own time-optimal profile, the fastest stop within the limits.
+//!
+//! Both run on stack-allocated six-DoF arrays: no allocation per cycle on the
+//! success path. Their error path formats a message string, so the inputs are
+//! validated (finite, inside the limits) before they reach Ruckig.
+
+use mimic_shm_types::{Joints, LimitSet, NUM_JOINTS};
+use rsruckig::prelude::*;
+
+/// Commanded state: position, velocity, acceleration per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SetpointState {
+    /// rad
+    pub position: Joints,
+    /// rad/s
+    pub velocity: Joints,
+    /// rad/s²
+    pub acceleration: Joints,
+}
+
+impl SetpointState {
+    /// At rest at `q`.
+    pub fn at_rest(q: Joints) -> Self {
+        SetpointState {
+            position: q,
+            ..Default::default()
+        }
+    }
+
+    /// True when every velocity and acceleration is exactly zero.
+    pub fn is_at_rest(&self) -> bool {
+        self.velocity.iter().chain(&self.acceleration).all(|&x| x == 0.0)
+    }
+}
+
+/// How to brake.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BrakeKind {
+    /// All joints reach rest together (operator `stop`, shutdown).
+    Synchronised,
+    /// Every joint on its own fastest profile (`estop`, faults).
+    Fastest,
+}
+
+/// Outcome of one generator step. `Copy`, no strings: it is on the cycle path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepStatus {
+    /// Still moving toward the target.
+    Working,
+    /// At the target (tracking) or at rest (braking).
+    Reached,
+}
+
+/// Ruckig failed (numerically) and there was nothing to fall back on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GeneratorError;
+
+impl core::fmt::Display for GeneratorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("the trajectory generator found no solution")
+    }
+}
+
+impl std::error::Error for GeneratorError {}
+
+/// The generator.
+#[derive(Debug)]
+pub struct MotionGenerator {
+    tracker: Trackig<NUM_JOINTS, IgnoreErrorHandler>,
+    track_input: InputParameter<NUM_JOINTS>,
+    track_output: OutputParameter<NUM_JOINTS>,
+    target: TargetState<NUM_JOINTS>,
+    brake: Ruckig<NUM_JOINTS, IgnoreErrorHandler>,
+    brake_input: InputParameter<NUM_JOINTS>,
+    brake_output: OutputParameter<NUM_JOINTS>,
+    braking: Option<BrakeKind>,
+    state: SetpointState,
+    /// Microseconds the last Ruckig call took.
+    last_calc_us: f64,
+}
+
+fn limits_into(input: &mut InputParameter<NUM_JOINTS>, limits: &LimitSet) {
+    for j in 0..NUM_JOINTS {
+        input.max_velocity[j] = limits.vel[j];
+        input.max_acceleration[j] = limits.acc[j];
+        input.max_jerk[j] = limits.jerk[j];
+    }
+}
+
+impl MotionGenerator {
+    /// A generator at rest at `q`, period `dt`, with `limits`. Allocates (once).
+    pub fn new(dt: f64, limits: &LimitSet, q: Joints) -> Self {
+        let mut track_input = InputParameter::new(None);
+        limits_into(&mut track_input, limits);
+        track_input.synchronization = Synchronization::None;
+        let mut min = DataArrayOrVec::new(None, 0.0);
+        let mut max = DataArrayOrVec::new(None, 0.0);
+        for j in 0..NUM_JOINTS {
+            min[j] = limits.pos_min[j];
+            max[j] = limits.pos_max[j];
+        }
+        track_input.min_position = Some(min);
+        track_input.max_position = Some(max);
+        let mut brake_input = InputParameter::new(None);
+        limits_into(&mut brake_input, limits);
+        brake_input.control_interface = ControlInterface::Velocity;
+        let mut g = MotionGenerator {
+            tracker: Trackig::new(None, dt),
+            track_input,
+            track_output: OutputParameter::new(None),
+            target: TargetState::new(None),
+            brake: Ruckig::new(None, dt),
+            brake_input,
+            brake_output: OutputParameter::new(None),
+            braking: None,
+            state: SetpointState::at_rest(q),
+            last_calc_us: 0.0,
+        };
+        g.reset_to(q);
+        g
+    }
+
+    /// Restarts at rest at `q` (e.g. the measured joints after a reset).
+    pub fn reset_to(&mut self, q: Joints) {
+        self.state = SetpointState::at_rest(q);
+        self.tracker.reset();
+        self.braking = None;
+    }
+
+    /// The commanded state after the last step.
+    pub fn state(&self) -> &SetpointState {
+        &self.state
+    }
+
+    /// Overwrites the commanded state (to roll back a step the limit monitor
+    /// refused). Tracking and braking continue from it.
+    pub fn restore(&mut self, state: SetpointState) {
+        self.state = state;
+        self.tracker.reset();
+        self.braking = None;
+    }
+
+    /// Microseconds the last Ruckig calculation took.
+    pub fn last_calculation_us(&self) -> f64 {
+        self.last_calc_us
+    }
+
+    fn load_current(input: &mut InputParameter<NUM_JOINTS>, s: &SetpointState) {
+        for j in 0..NUM_JOINTS {
+            input.current_position[j] = s.position[j];
+            input.current_velocity[j] = s.velocity[j];
+            input.current_acceleration[j] = s.acceleration[j];
+        }
+    }
+
+    fn store_output(state: &mut SetpointState, out: &OutputParameter<NUM_JOINTS>) {
+        for j in 0..NUM_JOINTS {
+            state.position[j] = out.new_position[j];
+            state.velocity[j] = out.new_velocity[j];
+            state.acceleration[j] = out.new_acceleration[j];
+        }
+    }
+
+    /// One tracking step toward the reference state at the next sample time.
+    /// The caller guarantees finite inputs.
+    pub fn track(
+        &mut self,
+        position: &Joints,
+        velocity: &Joints,
+        acceleration: &Joints,
+    ) -> Result<StepStatus, GeneratorError> {
+        self.braking = None;
+        Self::load_current(&mut self.track_input, &self.state);
+        for j in 0..NUM_JOINTS {
+            self.target.position[j] = position[j];
+            self.target.velocity[j] = velocity[j];
+            self.target.acceleration[j] = acceleration[j];
+        }
+        let result = self
+            .tracker
+            .update(&self.target, &self.track_input, &mut self.track_output);
+        self.last_calc_us = self.track_output.calculation_duration;
+        match result {
+            Ok(RuckigResult::Working) => {
+                Self::store_output(&mut self.state, &self.track_output);
+                Ok(StepStatus::Working)
+            }
+            Ok(RuckigResult::Finished) => {
+                Self::store_output(&mut self.state, &self.track_output);
+                let at_target = (0..NUM_JOINTS).all(|j| {
+                    (self.state.position[j] - position[j]).abs() <= 1e-9
+                        && (self.state.velocity[j] - velocity[j]).abs() <= 1e-9
+                });
+                if at_target && velocity.iter().all(|&v| v == 0.0) {
+                    // Land exactly on the target at rest: the residual is below
+                    // 1e-9 rad, far inside every limit over one period.
+                    self.state = SetpointState::at_rest(*position);
+                    Ok(StepStatus::Reached)
+                } else {
+                    Ok(StepStatus::Working)
+                }
+            }
+            _ => Err(GeneratorError),
+        }
+    }
+
+    /// One braking step; `Reached` once at rest (then it holds).
+    pub fn brake(&mut self, kind: BrakeKind) -> Result<StepStatus, GeneratorError> {
+        if self.state.is_at_rest() {
+            self.braking = Some(kind);
+            return Ok(StepStatus::Reached);
+        }
+        if self.braking != Some(kind) {
+            Self::load_current(&mut self.brake_input, &self.state);
+            for j in 0..NUM_JOINTS {
+                self.brake_input.target_velocity[j] = 0.0;
+                self.brake_input.target_acceleration[j] = 0.0;
+            }
+            self.brake_input.synchronization = match kind {
+                BrakeKind::Synchronised => Synchronization::Time,
+                BrakeKind::Fastest => Synchronization::None,
+            };
+            self.braking = Some(kind);
+        }
+        let result = self.brake.update(&self.brake_input, &mut self.brake_output);
+        self.last_calc_us = self.brake_output.calculation_duration;
+        match result {
+            Ok(RuckigResult::Working) => {
+                Self::store_output(&mut self.state, &self.brake_output);
+                self.brake_output.pass_to_input(&mut self.brake_input);
+                Ok(StepStatus::Working)
+            }
+            Ok(RuckigResult::Finished) => {
+                Self::store_output(&mut self.state, &self.brake_output);
+                self.state.velocity = [0.0; NUM_JOINTS];
+                self.state.acceleration = [0.0; NUM_JOINTS];
+                Ok(StepStatus::Reached)
+            }
+            _ => Err(GeneratorError),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits() -> LimitSet {
+        LimitSet {
+            pos_min: [-3.0; 6],
+            pos_max: [3.0; 6],
+            vel: [1.0; 6],
+            acc: [4.0; 6],
+            jerk: [40.0; 6],
+        }
+    }
+
+    #[test]
+    fn tracking_a_fixed_target_reaches_it_exactly_at_rest() {
+        let mut g = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
+        let target = [0.5, -0.2, 0.1, 0.0, 1.0, -1.0];
+        let mut steps = 0;
+        while g.track(&target, &[0.0; 6], &[0.0; 6]).unwrap() == StepStatus::Working {
+            steps += 1;
+            assert!(steps < 10_000);
+        }
+        assert_eq!(g.state().position, target);
+        assert!(g.state().is_at_rest());
+    }
+
+    #[test]
+    fn braking_comes_to_rest_and_holds() {
+        let mut g = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
+        for _ in 0..300 {
+            g.track(&[2.0; 6], &[0.0; 6], &[0.0; 6]).unwrap();
+        }
+        assert!(g.state().velocity[0] > 0.5);
+        for kind in [BrakeKind::Synchronised, BrakeKind::Fastest] {
+            let mut h = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
+            h.restore(*g.state());
+            let mut steps = 0;
+            while h.brake(kind).unwrap() == StepStatus::Working {
+                steps += 1;
+                assert!(steps < 10_000);
+            }
+            assert!(h.state().is_at_rest());
+            let p = h.state().position;
+            assert_eq!(h.brake(kind).unwrap(), StepStatus::Reached);
+            assert_eq!(h.state().position, p);
+        }
+    }
+}
