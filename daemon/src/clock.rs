@@ -47,7 +47,11 @@ impl RealtimeClock {
         let deadline = self.next;
         if now > deadline {
             let late = now - deadline;
-            self.next = if late > self.period { now + self.period } else { deadline + self.period };
+            self.next = if late > self.period {
+                now + self.period
+            } else {
+                deadline + self.period
+            };
             return Tick {
                 missed: true,
                 lateness_ns: late.as_nanos() as u64,

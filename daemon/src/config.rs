@@ -188,7 +188,11 @@ impl DaemonConfig {
 
     /// Checks every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn invalid(field: &'static str, value: impl std::fmt::Debug, expected: &'static str) -> ConfigError {
+        fn invalid(
+            field: &'static str,
+            value: impl std::fmt::Debug,
+            expected: &'static str,
+        ) -> ConfigError {
             ConfigError::Invalid {
                 field,
                 value: format!("{value:?}"),
@@ -202,18 +206,37 @@ impl DaemonConfig {
         }
         let positive = |v: &Joints| v.iter().all(|x| x.is_finite() && *x > 0.0);
         if !positive(&self.limits.vel) {
-            return Err(invalid("limits.vel", self.limits.vel, "six finite values > 0 rad/s"));
+            return Err(invalid(
+                "limits.vel",
+                self.limits.vel,
+                "six finite values > 0 rad/s",
+            ));
         }
         if !positive(&self.limits.acc) {
-            return Err(invalid("limits.acc", self.limits.acc, "six finite values > 0 rad/s^2"));
+            return Err(invalid(
+                "limits.acc",
+                self.limits.acc,
+                "six finite values > 0 rad/s^2",
+            ));
         }
         if !positive(&self.limits.jerk) {
-            return Err(invalid("limits.jerk", self.limits.jerk, "six finite values > 0 rad/s^3"));
+            return Err(invalid(
+                "limits.jerk",
+                self.limits.jerk,
+                "six finite values > 0 rad/s^3",
+            ));
         }
         let range = &self.sim.limits;
         for j in 0..6 {
-            if !(range.min[j].is_finite() && range.max[j].is_finite() && range.min[j] < range.max[j]) {
-                return Err(invalid("sim.limits", (range.min, range.max), "finite min < max per joint"));
+            if !(range.min[j].is_finite()
+                && range.max[j].is_finite()
+                && range.min[j] < range.max[j])
+            {
+                return Err(invalid(
+                    "sim.limits",
+                    (range.min, range.max),
+                    "finite min < max per joint",
+                ));
             }
         }
         if !range.contains(&self.sim.initial_joints) {
@@ -224,21 +247,37 @@ impl DaemonConfig {
             ));
         }
         if !(self.settle_tolerance_rad > 0.0 && self.settle_tolerance_rad < 0.1) {
-            return Err(invalid("settle_tolerance_rad", self.settle_tolerance_rad, "in (0, 0.1) rad"));
+            return Err(invalid(
+                "settle_tolerance_rad",
+                self.settle_tolerance_rad,
+                "in (0, 0.1) rad",
+            ));
         }
         if !(self.settle_timeout_s > 0.0 && self.settle_timeout_s <= 60.0) {
-            return Err(invalid("settle_timeout_s", self.settle_timeout_s, "in (0, 60] s"));
+            return Err(invalid(
+                "settle_timeout_s",
+                self.settle_timeout_s,
+                "in (0, 60] s",
+            ));
         }
         if !(1..=64).contains(&self.max_commands_per_cycle) {
-            return Err(invalid("max_commands_per_cycle", self.max_commands_per_cycle, "1 to 64"));
+            return Err(invalid(
+                "max_commands_per_cycle",
+                self.max_commands_per_cycle,
+                "1 to 64",
+            ));
         }
         if self.max_consecutive_misses == 0 {
-            return Err(invalid("max_consecutive_misses", self.max_consecutive_misses, "at least 1"));
+            return Err(invalid(
+                "max_consecutive_misses",
+                self.max_consecutive_misses,
+                "at least 1",
+            ));
         }
-        if let Some(p) = self.realtime.fifo_priority {
-            if !(1..=99).contains(&p) {
-                return Err(invalid("realtime.fifo_priority", p, "1 to 99"));
-            }
+        if let Some(p) = self.realtime.fifo_priority
+            && !(1..=99).contains(&p)
+        {
+            return Err(invalid("realtime.fifo_priority", p, "1 to 99"));
         }
         Ok(())
     }
@@ -266,15 +305,23 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        let e = DaemonConfig::from_toml("rate_hz = 0.5").unwrap_err().to_string();
-        assert!(e.contains("rate_hz"), "{e}");
-        let e = DaemonConfig::from_toml("[limits]\nvel = [1,1,1,1,1,-1]\nacc=[1,1,1,1,1,1]\njerk=[1,1,1,1,1,1]")
+        let e = DaemonConfig::from_toml("rate_hz = 0.5")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("limits.vel"), "{e}");
-        let e = DaemonConfig::from_toml("rate_hz = \"fast\"").unwrap_err().to_string();
         assert!(e.contains("rate_hz"), "{e}");
-        let e = DaemonConfig::from_toml("typo_field = 1").unwrap_err().to_string();
+        let e = DaemonConfig::from_toml(
+            "[limits]\nvel = [1,1,1,1,1,-1]\nacc=[1,1,1,1,1,1]\njerk=[1,1,1,1,1,1]",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("limits.vel"), "{e}");
+        let e = DaemonConfig::from_toml("rate_hz = \"fast\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("rate_hz"), "{e}");
+        let e = DaemonConfig::from_toml("typo_field = 1")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("typo_field"), "{e}");
     }
 }

@@ -28,10 +28,12 @@ use crate::generator::{BrakeKind, MotionGenerator, SetpointState, StepStatus};
 use crate::monitor::{LimitMonitor, Violation};
 use crate::reference::ReferencePath;
 
-/// A plane reference whose inverse kinematics implies more than this multiple
-/// of a joint's velocity limit has switched IK branch (a singularity on the
-/// path): the goal is aborted instead of followed.
-const BRANCH_JUMP_FACTOR: f64 = 4.0;
+/// A plane reference whose inverse kinematics moves a joint by more than this
+/// in one cycle (and by more than four times its velocity limit allows) has
+/// switched IK branch (a singularity on the path): the goal is aborted instead
+/// of followed. A legitimate path at 6 m/s moves a joint by about 0.01 rad per
+/// millisecond.
+const BRANCH_JUMP_RAD: f64 = 0.25;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -323,13 +325,15 @@ impl<B: Backend> Controller<B> {
                         return Err(Rejection::at(RejectReason::JointLimit, i));
                     }
                 }
-                self.candidate.load(&current, &self.waypoints[..n], goal.duration_s);
+                self.candidate
+                    .load(&current, &self.waypoints[..n], goal.duration_s);
                 current
             }
             GoalSpace::Plane => {
                 let flange = self.kinematics.forward(&current).translation;
                 let start = [flange[0], flange[1], 0.0, 0.0, 0.0, 0.0];
-                self.candidate.load(&start, &self.waypoints[..n], goal.duration_s);
+                self.candidate
+                    .load(&start, &self.waypoints[..n], goal.duration_s);
                 self.check_plane_reach(&current)?
             }
         };
@@ -438,8 +442,14 @@ impl<B: Backend> Controller<B> {
             self.enter_fault(violation.code, Some(violation.joint));
             self.generator.restore(previous);
             let braked = self.generator.brake(BrakeKind::Fastest);
-            if braked.is_err() || self.monitor.check(&self.generator.state().position).is_err() {
-                self.generator.restore(SetpointState::at_rest(previous.position));
+            if braked.is_err()
+                || self
+                    .monitor
+                    .check(&self.generator.state().position)
+                    .is_err()
+            {
+                self.generator
+                    .restore(SetpointState::at_rest(previous.position));
                 self.monitor.reset_to(previous.position);
             }
         }
@@ -464,7 +474,9 @@ impl<B: Backend> Controller<B> {
                 self.mode = Mode::Idle;
             } else if waited >= self.settle_cycles {
                 let joint = (0..NUM_JOINTS).max_by(|&a, &b| {
-                    let e = |j: usize| (self.measured.joints[j] - self.generator.state().position[j]).abs();
+                    let e = |j: usize| {
+                        (self.measured.joints[j] - self.generator.state().position[j]).abs()
+                    };
                     e(a).total_cmp(&e(b))
                 });
                 self.enter_fault(FaultCode::FollowingError, joint);
@@ -486,10 +498,11 @@ impl<B: Backend> Controller<B> {
             }
             GoalSpace::Plane => {
                 let pose = self.plane.pose(p[0], p[1]);
-                let q = match self
-                    .kinematics
-                    .inverse_nearest(&pose, &self.goal.ik_prev, &self.joint_limits)
-                {
+                let q = match self.kinematics.inverse_nearest(
+                    &pose,
+                    &self.goal.ik_prev,
+                    &self.joint_limits,
+                ) {
                     Ok(q) => q,
                     Err(_) => return Ok(self.abort_unreachable()),
                 };
@@ -498,7 +511,8 @@ impl<B: Backend> Controller<B> {
                 for j in 0..NUM_JOINTS {
                     qd[j] = (q[j] - self.goal.ik_prev[j]) / self.dt;
                     qdd[j] = (qd[j] - self.goal.ik_prev_vel[j]) / self.dt;
-                    if qd[j].abs() > BRANCH_JUMP_FACTOR * self.limits.vel[j] {
+                    let step = (q[j] - self.goal.ik_prev[j]).abs();
+                    if step > BRANCH_JUMP_RAD.max(4.0 * self.limits.vel[j] * self.dt) {
                         return Ok(self.abort_unreachable());
                     }
                 }

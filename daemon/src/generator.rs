@@ -20,6 +20,9 @@
 use mimic_shm_types::{Joints, LimitSet, NUM_JOINTS};
 use rsruckig::prelude::*;
 
+/// Slack on the joint ranges for the stop check, rad (rounding only).
+const POSITION_SLACK: f64 = 1e-9;
+
 /// Commanded state: position, velocity, acceleration per joint.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SetpointState {
@@ -42,7 +45,10 @@ impl SetpointState {
 
     /// True when every velocity and acceleration is exactly zero.
     pub fn is_at_rest(&self) -> bool {
-        self.velocity.iter().chain(&self.acceleration).all(|&x| x == 0.0)
+        self.velocity
+            .iter()
+            .chain(&self.acceleration)
+            .all(|&x| x == 0.0)
     }
 }
 
@@ -87,6 +93,11 @@ pub struct MotionGenerator {
     brake_input: InputParameter<NUM_JOINTS>,
     brake_output: OutputParameter<NUM_JOINTS>,
     braking: Option<BrakeKind>,
+    probe: Ruckig<NUM_JOINTS, IgnoreErrorHandler>,
+    probe_input: InputParameter<NUM_JOINTS>,
+    probe_trajectory: Trajectory<NUM_JOINTS>,
+    pos_min: Joints,
+    pos_max: Joints,
     state: SetpointState,
     /// Microseconds the last Ruckig call took.
     last_calc_us: f64,
@@ -117,6 +128,8 @@ impl MotionGenerator {
         let mut brake_input = InputParameter::new(None);
         limits_into(&mut brake_input, limits);
         brake_input.control_interface = ControlInterface::Velocity;
+        brake_input.synchronization = Synchronization::None;
+        let probe_input = brake_input.clone();
         let mut g = MotionGenerator {
             tracker: Trackig::new(None, dt),
             track_input,
@@ -126,6 +139,11 @@ impl MotionGenerator {
             brake_input,
             brake_output: OutputParameter::new(None),
             braking: None,
+            probe: Ruckig::new(None, dt),
+            probe_input,
+            probe_trajectory: Trajectory::new(None),
+            pos_min: limits.pos_min,
+            pos_max: limits.pos_max,
             state: SetpointState::at_rest(q),
             last_calc_us: 0.0,
         };
@@ -174,6 +192,26 @@ impl MotionGenerator {
         }
     }
 
+    /// True when the fastest stop from `state` stays inside the joint ranges.
+    /// Every state the tracker commits must pass this, so that braking (which
+    /// follows exactly this profile) can never leave a range.
+    fn can_stop_within_range(&mut self, state: &SetpointState) -> bool {
+        Self::load_current(&mut self.probe_input, state);
+        match self
+            .probe
+            .calculate(&self.probe_input, &mut self.probe_trajectory)
+        {
+            Ok(RuckigResult::Working) => {
+                let extrema = self.probe_trajectory.get_position_extrema();
+                (0..NUM_JOINTS).all(|j| {
+                    extrema[j].min >= self.pos_min[j] - POSITION_SLACK
+                        && extrema[j].max <= self.pos_max[j] + POSITION_SLACK
+                })
+            }
+            _ => false,
+        }
+    }
+
     /// One tracking step toward the reference state at the next sample time.
     /// The caller guarantees finite inputs.
     pub fn track(
@@ -182,7 +220,10 @@ impl MotionGenerator {
         velocity: &Joints,
         acceleration: &Joints,
     ) -> Result<StepStatus, GeneratorError> {
-        self.braking = None;
+        if self.braking.take().is_some() {
+            // The tracker's fallback plan predates the braking: forget it.
+            self.tracker.reset();
+        }
         Self::load_current(&mut self.track_input, &self.state);
         for j in 0..NUM_JOINTS {
             self.target.position[j] = position[j];
@@ -193,13 +234,27 @@ impl MotionGenerator {
             .tracker
             .update(&self.target, &self.track_input, &mut self.track_output);
         self.last_calc_us = self.track_output.calculation_duration;
-        match result {
-            Ok(RuckigResult::Working) => {
+        let previous = self.state;
+        let status = match result {
+            Ok(RuckigResult::Working) | Ok(RuckigResult::Finished) => {
                 Self::store_output(&mut self.state, &self.track_output);
-                Ok(StepStatus::Working)
+                result
             }
-            Ok(RuckigResult::Finished) => {
-                Self::store_output(&mut self.state, &self.track_output);
+            _ => return Err(GeneratorError),
+        };
+        let candidate = self.state;
+        if !self.can_stop_within_range(&candidate) {
+            // Following the reference would make a joint range unavoidable:
+            // brake this cycle instead (the previous state passed this check,
+            // so its fastest stop stays inside every range).
+            self.state = previous;
+            self.tracker.reset();
+            self.brake(BrakeKind::Fastest)?;
+            return Ok(StepStatus::Working);
+        }
+        match status {
+            Ok(RuckigResult::Working) => Ok(StepStatus::Working),
+            _ => {
                 let at_target = (0..NUM_JOINTS).all(|j| {
                     (self.state.position[j] - position[j]).abs() <= 1e-9
                         && (self.state.velocity[j] - velocity[j]).abs() <= 1e-9
@@ -213,7 +268,6 @@ impl MotionGenerator {
                     Ok(StepStatus::Working)
                 }
             }
-            _ => Err(GeneratorError),
         }
     }
 
@@ -230,7 +284,7 @@ impl MotionGenerator {
                 self.brake_input.target_acceleration[j] = 0.0;
             }
             self.brake_input.synchronization = match kind {
-                BrakeKind::Synchronised => Synchronization::Time,
+                BrakeKind::Synchronised => Synchronization::None,
                 BrakeKind::Fastest => Synchronization::None,
             };
             self.braking = Some(kind);

@@ -1,1 +1,666 @@
-//! Placeholder: being written by the IPC engineer (overwrite freely).
+//! The daemon's side of the wire: the iceoryx2 ports `mimicd` owns.
+//!
+//! [`DaemonPorts::open`] creates (or, after a crash, re-opens) the four services of
+//! one prefix (see [`mimic_shm_types::services`]):
+//!
+//! | service              | pattern           | daemon port | notes                                     |
+//! |----------------------|-------------------|-------------|-------------------------------------------|
+//! | `<p>/command`        | request-response  | server      | `max_servers(1)`: one daemon per prefix   |
+//! | `<p>/state`          | publish-subscribe | publisher   | overwrite oldest, never blocks the loop   |
+//! | `<p>/goal_events`    | publish-subscribe | publisher   | deep subscriber buffer, overwrite oldest  |
+//! | `<p>/wake`           | event             | notifier    | [`WAKE_GOAL_EVENT`], [`WAKE_REPLY`]       |
+//!
+//! Everything per cycle ([`DaemonPorts::serve_commands`], [`DaemonPorts::publish_state`],
+//! [`DaemonPorts::publish_event`]) is non-blocking, never panics and reports failures
+//! only through the `Copy` counters of [`IpcCounters`]. Setup ([`DaemonPorts::open`])
+//! reports [`IpcError`]s that name the service and say what to do.
+//!
+//! The ports use `ipc::Service`, whose ports are single-threaded (`!Send`): open
+//! `DaemonPorts` on the thread that runs the control loop.
+//!
+//! Allocation (measured in `tests/ipc_roundtrip.rs`): polling for commands when
+//! none is pending allocates nothing; iceoryx2 0.10 itself allocates and frees
+//! one small reference-counted block per loaned sample (`publish_state`,
+//! `publish_event`) and two per served request; a peer connecting makes the
+//! next call on that service allocate while it sets up the connection.
+
+use core::fmt;
+use std::time::Duration;
+
+use iceoryx2::node::{CleanupState, NodeView};
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::builder::request_response::{
+    RequestResponseOpenError, RequestResponseOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::request_response;
+use iceoryx2::service::port_factory::server::ServerCreateError;
+use mimic_shm_types::services::{self, check_prefix};
+use mimic_shm_types::{CommandReply, CommandRequest, GoalEvent, StateSample};
+
+/// Name of the daemon's iceoryx2 node (clients use [`CLIENT_NODE_NAME`]).
+pub const DAEMON_NODE_NAME: &str = "mimicd";
+/// Name of a client's iceoryx2 node.
+pub const CLIENT_NODE_NAME: &str = "mimic-client";
+
+/// Event id notified on `<p>/wake` after a goal event was published.
+pub const WAKE_GOAL_EVENT: EventId = EventId::new(1);
+/// Event id notified on `<p>/wake` after command replies were sent.
+pub const WAKE_REPLY: EventId = EventId::new(2);
+/// Event id iceoryx2 notifies on `<p>/wake` when the daemon's notifier is dropped
+/// (clean exit) or its dead node is cleaned up (crash).
+pub const WAKE_DAEMON_GONE: EventId = EventId::new(3);
+
+/// Largest event id used on `<p>/wake`.
+const WAKE_MAX_EVENT_ID: usize = 3;
+/// Borrowed samples per subscriber: a client holds at most one at a time.
+const SUBSCRIBER_BORROWED: usize = 2;
+/// How long a cleanup waits for another process that is cleaning the same dead node.
+const CLEANUP_WAIT: Duration = Duration::from_millis(500);
+
+/// Sizes of the daemon's services. The first daemon on a prefix fixes them; a
+/// restarted daemon must use the same values while clients keep the services alive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PortConfig {
+    /// Largest state buffer a subscriber can ask for (a client's `drain_states`
+    /// holds up to this many cycles, 1024 ≈ 1 s at 1 kHz).
+    pub state_buffer: usize,
+    /// Largest number of command clients at once.
+    pub max_clients: usize,
+    /// Largest number of subscribers per publish-subscribe service (and of
+    /// listeners on `<p>/wake`).
+    pub max_subscribers: usize,
+    /// Goal-event buffer per subscriber: events a client may fall behind by
+    /// before the oldest is overwritten.
+    pub event_buffer: usize,
+}
+
+impl Default for PortConfig {
+    fn default() -> Self {
+        PortConfig {
+            state_buffer: 1024,
+            max_clients: 16,
+            max_subscribers: 16,
+            event_buffer: 256,
+        }
+    }
+}
+
+impl PortConfig {
+    /// Nodes a service admits: the daemon, one per client, and one spare for a
+    /// client that is connecting while the last one leaves.
+    fn max_nodes(&self) -> usize {
+        self.max_clients.max(self.max_subscribers) + 2
+    }
+}
+
+/// Setup failures of [`DaemonPorts::open`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum IpcError {
+    /// The prefix is not a valid service prefix.
+    #[error("invalid prefix '{prefix}': {reason}")]
+    BadPrefix {
+        /// The offending prefix.
+        prefix: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// The iceoryx2 node could not be created.
+    #[error(
+        "could not create the iceoryx2 node '{node}': {cause:?} (check that /tmp/iceoryx2 and /dev/shm are writable by this user)"
+    )]
+    Node {
+        /// Node name.
+        node: &'static str,
+        /// iceoryx2's reason.
+        cause: iceoryx2::node::NodeCreationFailure,
+    },
+    /// Another live daemon already serves this prefix.
+    #[error(
+        "another mimicd{pid} is already running with prefix '{prefix}': stop it, or start this one with a different --prefix",
+        pid = match .pid { Some(p) => format!(" (pid {p})"), None => String::new() }
+    )]
+    PrefixInUse {
+        /// The prefix.
+        prefix: String,
+        /// Process id of the other daemon, if it could be read.
+        pid: Option<i32>,
+    },
+    /// A service exists with a layout or settings this daemon cannot use.
+    #[error(
+        "service '{service}' exists but is incompatible ({cause}); it was created by a different mimic version or port configuration: stop every mimic process using prefix '{prefix}' (or run `iox2 service list`) and start again, or use another --prefix"
+    )]
+    Incompatible {
+        /// The service name.
+        service: String,
+        /// The prefix.
+        prefix: String,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+    /// A service could not be opened or created.
+    #[error("could not open or create service '{service}': {cause}")]
+    Service {
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason and a hint.
+        cause: String,
+    },
+    /// A port could not be created on a service.
+    #[error("could not create the {port} port of service '{service}': {cause}")]
+    Port {
+        /// The service name.
+        service: String,
+        /// Which port.
+        port: &'static str,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+}
+
+/// The last failure of a per-cycle operation. `Copy`, allocation-free.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IpcFault {
+    /// Receiving a command failed.
+    Receive(ReceiveError),
+    /// Loaning memory for a reply or sample failed.
+    Loan(LoanError),
+    /// Sending a reply or sample failed.
+    Send(SendError),
+    /// Notifying `<p>/wake` failed.
+    Notify(NotifierNotifyError),
+}
+
+impl fmt::Display for IpcFault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IpcFault::Receive(e) => write!(f, "receive failed: {e:?}"),
+            IpcFault::Loan(e) => write!(f, "loan failed: {e:?}"),
+            IpcFault::Send(e) => write!(f, "send failed: {e:?}"),
+            IpcFault::Notify(e) => write!(f, "notify failed: {e:?}"),
+        }
+    }
+}
+
+impl std::error::Error for IpcFault {}
+
+/// Failure counts of the per-cycle operations since [`DaemonPorts::open`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct IpcCounters {
+    /// Commands handled (a reply was attempted).
+    pub commands: u64,
+    /// `serve_commands` could not receive.
+    pub receive_errors: u64,
+    /// A command reply could not be loaned or sent.
+    pub send_errors: u64,
+    /// A state sample or goal event could not be loaned or sent.
+    pub publish_errors: u64,
+    /// `<p>/wake` could not be notified.
+    pub notify_errors: u64,
+    /// The most recent failure, if any.
+    pub last_fault: Option<IpcFault>,
+}
+
+type CommandServer = Server<ipc::Service, CommandRequest, (), CommandReply, ()>;
+type CommandService =
+    request_response::PortFactory<ipc::Service, CommandRequest, (), CommandReply, ()>;
+
+/// The daemon's ports: its node, the command server, the state and goal-event
+/// publishers and the wake notifier.
+#[derive(Debug)]
+pub struct DaemonPorts {
+    server: CommandServer,
+    command_service: CommandService,
+    state: Publisher<ipc::Service, StateSample, ()>,
+    events: Publisher<ipc::Service, GoalEvent, ()>,
+    wake: Notifier<ipc::Service>,
+    counters: IpcCounters,
+    prefix: String,
+    // Declared last: dropped after every port.
+    node: Node<ipc::Service>,
+}
+
+/// Builds `<prefix>/<service>` as an iceoryx2 service name.
+pub(crate) fn service_name(prefix: &str, service: &str) -> Result<(String, ServiceName), String> {
+    let text = services::name(prefix, service);
+    match ServiceName::new(&text) {
+        Ok(name) => Ok((text, name)),
+        Err(e) => Err(format!(
+            "'{text}' is not a valid iceoryx2 service name: {e:?}"
+        )),
+    }
+}
+
+/// The iceoryx2 node name `name` (a compile-time constant of this module).
+pub(crate) fn node_name(name: &'static str) -> Result<NodeName, String> {
+    NodeName::new(name).map_err(|e| format!("'{name}' is not a valid node name: {e:?}"))
+}
+
+/// Process id of a live daemon node registered with `<prefix>/command`, found
+/// without creating a node. `Some(None)` if a live daemon exists but its pid is
+/// unreadable (another user); `None` if there is none.
+fn live_daemon_pid(prefix: &str) -> Option<Option<i32>> {
+    let (_, name) = service_name(prefix, services::COMMAND).ok()?;
+    let details = ipc::Service::details(
+        &name,
+        Config::global_config(),
+        MessagingPattern::RequestResponse,
+    )
+    .ok()??;
+    let nodes = details.dynamic_details?.nodes;
+    nodes.iter().find_map(|state| match state {
+        NodeState::Alive(view) => match view.details() {
+            Some(d) if d.name().as_str() == DAEMON_NODE_NAME => Some(Some(d.process_id().value())),
+            Some(_) => None,
+            None => Some(None),
+        },
+        // Owned by another user: may well be a daemon.
+        NodeState::Inaccessible(_) => Some(None),
+        NodeState::Dead(_) | NodeState::Undefined(_) => None,
+    })
+}
+
+/// Whether a live `mimicd` serves `prefix`. Creates no node and cleans nothing,
+/// so it is cheap enough for a CLI's `status`, but it does allocate.
+pub fn daemon_alive(prefix: &str) -> bool {
+    live_daemon_pid(prefix).is_some()
+}
+
+impl DaemonPorts {
+    /// Creates the node [`DAEMON_NODE_NAME`], removes the resources of dead nodes
+    /// (a daemon or client killed with `kill -9`), then opens or creates the
+    /// services of `prefix` and the daemon's ports.
+    ///
+    /// Fails with [`IpcError::PrefixInUse`] if a live daemon already serves
+    /// `prefix` (the command service admits a single server).
+    pub fn open(prefix: &str, config: &PortConfig) -> Result<Self, IpcError> {
+        check_prefix(prefix).map_err(|reason| IpcError::BadPrefix {
+            prefix: prefix.to_owned(),
+            reason,
+        })?;
+        let config = PortConfig {
+            state_buffer: config.state_buffer.max(1),
+            max_clients: config.max_clients.max(1),
+            max_subscribers: config.max_subscribers.max(1),
+            event_buffer: config.event_buffer.max(1),
+        };
+        let name = node_name(DAEMON_NODE_NAME).map_err(|cause| IpcError::Service {
+            service: prefix.to_owned(),
+            cause,
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|cause| IpcError::Node {
+                node: DAEMON_NODE_NAME,
+                cause,
+            })?;
+        // iceoryx2 already does this on node creation and on service open when
+        // `cleanup-dead-nodes-on-creation/-open` are on (the default); do it
+        // explicitly so that a config file cannot switch it off, and wait for a
+        // concurrent cleaner instead of skipping.
+        let cleaned = node.blocking_cleanup_dead_nodes(CLEANUP_WAIT);
+        if cleaned.cleanups > 0 || cleaned.failed_cleanups > 0 {
+            tracing::info!(
+                cleaned = cleaned.cleanups,
+                failed = cleaned.failed_cleanups,
+                "removed the resources of dead iceoryx2 nodes"
+            );
+        }
+
+        let (command_service, server) = open_command_server(&node, prefix, &config)?;
+        let (state, events) = open_publishers(&node, prefix, &config)?;
+        let wake = open_wake_notifier(&node, prefix, &config)?;
+        Ok(DaemonPorts {
+            server,
+            command_service,
+            state,
+            events,
+            wake,
+            counters: IpcCounters::default(),
+            prefix: prefix.to_owned(),
+            node,
+        })
+    }
+
+    /// The prefix these ports serve.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// Takes at most `max` pending requests, calls `handle` for each (the request
+    /// is read in place from shared memory) and sends its reply. Non-blocking; a
+    /// failure is counted in [`IpcCounters`]. Returns the number handled.
+    ///
+    /// The request lives in memory the client can still write: `handle` must
+    /// validate what it reads and must not read a field twice expecting the same
+    /// value (copy the request first if that matters).
+    pub fn serve_commands(
+        &mut self,
+        max: usize,
+        mut handle: impl FnMut(&CommandRequest) -> CommandReply,
+    ) -> usize {
+        let mut handled = 0;
+        while handled < max {
+            let active = match self.server.receive() {
+                Ok(Some(active)) => active,
+                Ok(None) => break,
+                Err(e) => {
+                    self.counters.receive_errors += 1;
+                    self.counters.last_fault = Some(IpcFault::Receive(e));
+                    break;
+                }
+            };
+            let reply = handle(active.payload());
+            handled += 1;
+            let fault = match active.loan_uninit() {
+                Ok(response) => response
+                    .write_payload(reply)
+                    .send()
+                    .err()
+                    .map(IpcFault::Send),
+                Err(e) => Some(IpcFault::Loan(e)),
+            };
+            if let Some(fault) = fault {
+                self.counters.send_errors += 1;
+                self.counters.last_fault = Some(fault);
+            }
+            // `active` drops here: the client sees the request as complete.
+        }
+        self.counters.commands += handled as u64;
+        if handled > 0 {
+            self.notify(WAKE_REPLY);
+        }
+        handled
+    }
+
+    /// Publishes one state sample. Non-blocking: a subscriber whose buffer is full
+    /// loses its oldest sample.
+    pub fn publish_state(&mut self, sample: &StateSample) {
+        let fault = match self.state.loan_uninit() {
+            Ok(s) => s.write_payload(*sample).send().err().map(IpcFault::Send),
+            Err(e) => Some(IpcFault::Loan(e)),
+        };
+        if let Some(fault) = fault {
+            self.counters.publish_errors += 1;
+            self.counters.last_fault = Some(fault);
+        }
+    }
+
+    /// Publishes a goal event and notifies `<p>/wake` ([`WAKE_GOAL_EVENT`]).
+    /// Non-blocking: a subscriber more than `event_buffer` events behind loses
+    /// its oldest event.
+    pub fn publish_event(&mut self, event: &GoalEvent) {
+        let fault = match self.events.loan_uninit() {
+            Ok(s) => s.write_payload(*event).send().err().map(IpcFault::Send),
+            Err(e) => Some(IpcFault::Loan(e)),
+        };
+        if let Some(fault) = fault {
+            self.counters.publish_errors += 1;
+            self.counters.last_fault = Some(fault);
+        }
+        self.notify(WAKE_GOAL_EVENT);
+    }
+
+    fn notify(&mut self, id: EventId) {
+        if let Err(e) = self.wake.notify_with_custom_event_id(id) {
+            self.counters.notify_errors += 1;
+            self.counters.last_fault = Some(IpcFault::Notify(e));
+        }
+    }
+
+    /// Command clients registered with `<p>/command`, dead ones included until
+    /// they are cleaned up. Reads shared memory; allocation-free.
+    pub fn client_count(&self) -> usize {
+        self.command_service.dynamic_config().number_of_clients()
+    }
+
+    /// Failure counts since [`DaemonPorts::open`].
+    pub fn counters(&self) -> IpcCounters {
+        self.counters
+    }
+
+    /// Removes the resources of dead nodes (e.g. clients killed with `kill -9`),
+    /// freeing their client and subscriber slots. Skips a node another process
+    /// is cleaning right now (counted in `failed_cleanups`). **Not for the hot
+    /// path**: it lists every iceoryx2 node on the machine (directory scans,
+    /// file reads, allocation): measured ~0.5 ms with nothing to clean and
+    /// 8-15 ms per dead node removed. Call it from housekeeping, e.g. once a
+    /// second, off the loop thread's deadline. Every connecting client does the
+    /// same cleanup, so this only matters when no client connects for a while.
+    pub fn cleanup_dead_nodes(&self) -> CleanupState {
+        self.node.try_cleanup_dead_nodes()
+    }
+}
+
+fn open_command_server(
+    node: &Node<ipc::Service>,
+    prefix: &str,
+    config: &PortConfig,
+) -> Result<(CommandService, CommandServer), IpcError> {
+    let (text, name) =
+        service_name(prefix, services::COMMAND).map_err(|cause| IpcError::Service {
+            service: services::name(prefix, services::COMMAND),
+            cause,
+        })?;
+    let service = node
+        .service_builder(&name)
+        .request_response::<CommandRequest, CommandReply>()
+        .max_servers(1)
+        .max_clients(config.max_clients)
+        .max_nodes(config.max_nodes())
+        .enable_safe_overflow_for_requests(true)
+        .enable_safe_overflow_for_responses(true)
+        .enable_fire_and_forget_requests(false)
+        .open_or_create()
+        .map_err(|e| request_response_error(&text, prefix, e))?;
+    match service
+        .server_builder()
+        .max_loaned_responses_per_request(1)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+    {
+        Ok(server) => Ok((service, server)),
+        Err(ServerCreateError::ExceedsMaxSupportedServers) => Err(IpcError::PrefixInUse {
+            prefix: prefix.to_owned(),
+            pid: live_daemon_pid(prefix).flatten(),
+        }),
+        Err(e) => Err(IpcError::Port {
+            service: text,
+            port: "server",
+            cause: format!("{e:?}"),
+        }),
+    }
+}
+
+type Publishers = (
+    Publisher<ipc::Service, StateSample, ()>,
+    Publisher<ipc::Service, GoalEvent, ()>,
+);
+
+fn open_publishers(
+    node: &Node<ipc::Service>,
+    prefix: &str,
+    config: &PortConfig,
+) -> Result<Publishers, IpcError> {
+    let service_error = |service: &str, cause: String| IpcError::Service {
+        service: services::name(prefix, service),
+        cause,
+    };
+    let (state_text, state_name) = service_name(prefix, services::STATE)
+        .map_err(|cause| service_error(services::STATE, cause))?;
+    let state = node
+        .service_builder(&state_name)
+        .publish_subscribe::<StateSample>()
+        .max_publishers(1)
+        .max_subscribers(config.max_subscribers)
+        .max_nodes(config.max_nodes())
+        .subscriber_max_buffer_size(config.state_buffer)
+        .subscriber_max_borrowed_samples(SUBSCRIBER_BORROWED)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| publish_subscribe_error(&state_text, prefix, e))?;
+    let state = state
+        .publisher_builder()
+        .max_loaned_samples(1)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(|e| IpcError::Port {
+            service: state_text.clone(),
+            port: "publisher",
+            cause: format!("{e:?}"),
+        })?;
+
+    let (events_text, events_name) = service_name(prefix, services::GOAL_EVENTS)
+        .map_err(|cause| service_error(services::GOAL_EVENTS, cause))?;
+    let events = node
+        .service_builder(&events_name)
+        .publish_subscribe::<GoalEvent>()
+        .max_publishers(1)
+        .max_subscribers(config.max_subscribers)
+        .max_nodes(config.max_nodes())
+        .subscriber_max_buffer_size(config.event_buffer)
+        .subscriber_max_borrowed_samples(SUBSCRIBER_BORROWED)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| publish_subscribe_error(&events_text, prefix, e))?;
+    let events = events
+        .publisher_builder()
+        .max_loaned_samples(1)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(|e| IpcError::Port {
+            service: events_text.clone(),
+            port: "publisher",
+            cause: format!("{e:?}"),
+        })?;
+    Ok((state, events))
+}
+
+fn open_wake_notifier(
+    node: &Node<ipc::Service>,
+    prefix: &str,
+    config: &PortConfig,
+) -> Result<Notifier<ipc::Service>, IpcError> {
+    let (text, name) = service_name(prefix, services::WAKE).map_err(|cause| IpcError::Service {
+        service: services::name(prefix, services::WAKE),
+        cause,
+    })?;
+    let service = node
+        .service_builder(&name)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(config.max_subscribers)
+        .max_nodes(config.max_nodes())
+        .event_id_max_value(WAKE_MAX_EVENT_ID)
+        .notifier_dropped_event(WAKE_DAEMON_GONE)
+        .notifier_dead_event(WAKE_DAEMON_GONE)
+        .open_or_create()
+        .map_err(|e| event_error(&text, prefix, e))?;
+    service
+        .notifier_builder()
+        .default_event_id(WAKE_GOAL_EVENT)
+        .create()
+        .map_err(|e| IpcError::Port {
+            service: text,
+            port: "notifier",
+            cause: format!("{e:?}"),
+        })
+}
+
+fn incompatible(service: &str, prefix: &str, cause: String) -> IpcError {
+    IpcError::Incompatible {
+        service: service.to_owned(),
+        prefix: prefix.to_owned(),
+        cause,
+    }
+}
+
+fn generic(service: &str, cause: &dyn fmt::Debug) -> IpcError {
+    IpcError::Service {
+        service: service.to_owned(),
+        cause: format!(
+            "{cause:?} (if a previous run crashed, `iox2 node list` shows stale nodes; removing /tmp/iceoryx2 and /dev/shm/iox2_* when no iceoryx2 process runs resets everything)"
+        ),
+    }
+}
+
+fn request_response_error(
+    service: &str,
+    prefix: &str,
+    e: RequestResponseOpenOrCreateError,
+) -> IpcError {
+    use RequestResponseOpenError as E;
+    match e {
+        RequestResponseOpenOrCreateError::RequestResponseOpenError(
+            o @ (E::IncompatibleRequestOrResponseType
+            | E::IncompatibleAttributes
+            | E::IncompatibleMessagingPattern
+            | E::IncompatibleOverflowBehaviorForRequests
+            | E::IncompatibleOverflowBehaviorForResponses
+            | E::IncompatibleBehaviorForFireAndForgetRequests
+            | E::DoesNotSupportRequestedAmountOfClientRequestLoans
+            | E::DoesNotSupportRequestedAmountOfActiveRequestsPerClient
+            | E::DoesNotSupportRequestedResponseBufferSize
+            | E::DoesNotSupportRequestedAmountOfServers
+            | E::DoesNotSupportRequestedAmountOfClients
+            | E::DoesNotSupportRequestedAmountOfNodes
+            | E::DoesNotSupportRequestedAmountOfBorrowedResponsesPerPendingResponse
+            | E::VersionMismatch),
+        ) => incompatible(service, prefix, format!("{o:?}")),
+        other => generic(service, &other),
+    }
+}
+
+fn publish_subscribe_error(
+    service: &str,
+    prefix: &str,
+    e: PublishSubscribeOpenOrCreateError,
+) -> IpcError {
+    use PublishSubscribeOpenError as E;
+    match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            o @ (E::IncompatibleTypes
+            | E::IncompatibleMessagingPattern
+            | E::IncompatibleAttributes
+            | E::DoesNotSupportRequestedMinBufferSize
+            | E::DoesNotSupportRequestedMinHistorySize
+            | E::DoesNotSupportRequestedMinSubscriberBorrowedSamples
+            | E::DoesNotSupportRequestedAmountOfPublishers
+            | E::DoesNotSupportRequestedAmountOfSubscribers
+            | E::DoesNotSupportRequestedAmountOfNodes
+            | E::IncompatibleOverflowBehavior),
+        ) => incompatible(service, prefix, format!("{o:?}")),
+        other => generic(service, &other),
+    }
+}
+
+fn event_error(service: &str, prefix: &str, e: EventOpenOrCreateError) -> IpcError {
+    use EventOpenError as E;
+    match e {
+        EventOpenOrCreateError::EventOpenError(
+            o @ (E::IncompatibleMessagingPattern
+            | E::IncompatibleAttributes
+            | E::IncompatibleDeadline
+            | E::IncompatibleNotifierCreatedEvent
+            | E::IncompatibleNotifierDroppedEvent
+            | E::IncompatibleNotifierDeadEvent
+            | E::DoesNotSupportRequestedAmountOfNotifiers
+            | E::DoesNotSupportRequestedAmountOfListeners
+            | E::DoesNotSupportRequestedMaxEventId
+            | E::DoesNotSupportRequestedAmountOfNodes),
+        ) => incompatible(service, prefix, format!("{o:?}")),
+        other => generic(service, &other),
+    }
+}

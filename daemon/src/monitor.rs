@@ -88,7 +88,11 @@ impl LimitMonitor {
                 });
             }
             if p < l.pos_min[j] - POSITION_TOLERANCE || p > l.pos_max[j] + POSITION_TOLERANCE {
-                let bound = if p < l.pos_min[j] { l.pos_min[j] } else { l.pos_max[j] };
+                let bound = if p < l.pos_min[j] {
+                    l.pos_min[j]
+                } else {
+                    l.pos_max[j]
+                };
                 return Err(Violation {
                     code: FaultCode::PositionLimit,
                     joint: j,

@@ -89,8 +89,18 @@ impl ReferencePath {
         let (p0, p1) = (&self.points[seg], &self.points[seg + 1]);
         let (m0, m1) = (self.tangent(seg), self.tangent(seg + 1));
         let (s2, s3) = (s * s, s * s * s);
-        let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
-        let (d00, d10, d01, d11) = (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, -6.0 * s2 + 6.0 * s, 3.0 * s2 - 2.0 * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            -2.0 * s3 + 3.0 * s2,
+            s3 - s2,
+        );
+        let (d00, d10, d01, d11) = (
+            6.0 * s2 - 6.0 * s,
+            3.0 * s2 - 4.0 * s + 1.0,
+            -6.0 * s2 + 6.0 * s,
+            3.0 * s2 - 2.0 * s,
+        );
         let h = self.step;
         let mut p = [0.0; 6];
         let mut v = [0.0; 6];
@@ -108,8 +118,15 @@ mod tests {
 
     fn path(points: &[[f64; 2]], duration: f64) -> ReferencePath {
         let mut r = ReferencePath::default();
-        let wp: Vec<Joints> = points[1..].iter().map(|p| [p[0], p[1], 0.0, 0.0, 0.0, 0.0]).collect();
-        r.load(&[points[0][0], points[0][1], 0.0, 0.0, 0.0, 0.0], &wp, duration);
+        let wp: Vec<Joints> = points[1..]
+            .iter()
+            .map(|p| [p[0], p[1], 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        r.load(
+            &[points[0][0], points[0][1], 0.0, 0.0, 0.0, 0.0],
+            &wp,
+            duration,
+        );
         r
     }
 
@@ -119,7 +136,10 @@ mod tests {
         let r = path(&pts, 4.0);
         for (i, p) in pts.iter().enumerate() {
             let (q, _) = r.sample(i as f64);
-            assert!((q[0] - p[0]).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12, "{i}: {q:?}");
+            assert!(
+                (q[0] - p[0]).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12,
+                "{i}: {q:?}"
+            );
         }
         assert_eq!(r.sample(0.0).1, [0.0; 6]);
         assert_eq!(r.sample(4.0), ([0.0; 6], [0.0; 6]));
@@ -137,7 +157,11 @@ mod tests {
             let (_, v_mid) = r.sample(t);
             for k in 0..2 {
                 let fd = (p1[k] - p0[k]) / (2.0 * h);
-                assert!((fd - v_mid[k]).abs() < 1e-5, "t={t} k={k}: {fd} vs {}", v_mid[k]);
+                assert!(
+                    (fd - v_mid[k]).abs() < 1e-5,
+                    "t={t} k={k}: {fd} vs {}",
+                    v_mid[k]
+                );
             }
             let _ = v;
         }

@@ -1,8 +1,8 @@
 //! Commands a client sends to `mimicd` (request-response) and the replies.
 
-use iceoryx2::prelude::ZeroCopySend;
 use crate::goal::{GoalForm, GoalSpace, MotionGoal, Rejection, ValidGoal};
-use crate::{wire_enum, Header, MAX_WAYPOINTS, NUM_JOINTS};
+use crate::{Header, MAX_WAYPOINTS, NUM_JOINTS, wire_enum};
+use iceoryx2::prelude::ZeroCopySend;
 
 wire_enum! {
     /// What a command asks for.
@@ -68,25 +68,37 @@ impl RejectReason {
     /// A sentence for a person: what is wrong and what to do.
     pub const fn describe(self) -> &'static str {
         match self {
-            RejectReason::BadMagic => "payload magic is not MIMC: the sender does not speak the mimic contract",
-            RejectReason::BadVersion => "contract version mismatch: rebuild the client against this daemon's mimic-shm-types",
+            RejectReason::BadMagic => {
+                "payload magic is not MIMC: the sender does not speak the mimic contract"
+            }
+            RejectReason::BadVersion => {
+                "contract version mismatch: rebuild the client against this daemon's mimic-shm-types"
+            }
             RejectReason::UnknownCommand => "unknown command kind",
             RejectReason::UnknownGoalSpace => "unknown goal space (expected joint or plane)",
             RejectReason::UnknownGoalForm => "unknown goal form (expected waypoints or dct)",
             RejectReason::NoWaypoints => "goal has no waypoints or coefficients",
             RejectReason::TooManyWaypoints => "too many waypoints (more than MAX_WAYPOINTS = 256)",
-            RejectReason::TooManyCoefficients => "too many DCT coefficients per axis (more than MAX_DCT_COEFFS = 64)",
-            RejectReason::BadSampleCount => "bad DCT sample count (need at least max(2, coefficients), and 0 for waypoint goals)",
+            RejectReason::TooManyCoefficients => {
+                "too many DCT coefficients per axis (more than MAX_DCT_COEFFS = 64)"
+            }
+            RejectReason::BadSampleCount => {
+                "bad DCT sample count (need at least max(2, coefficients), and 0 for waypoint goals)"
+            }
             RejectReason::NonFinite => "a value is NaN or infinite",
             RejectReason::BadDuration => "duration must be > 0 and <= 3600 s",
             RejectReason::OutOfRange => "a value is far outside anything the arm can mean",
             RejectReason::JointLimit => "a joint waypoint is outside the configured joint range",
-            RejectReason::Unreachable => "a plane waypoint is out of the arm's reach in the end-effector plane",
+            RejectReason::Unreachable => {
+                "a plane waypoint is out of the arm's reach in the end-effector plane"
+            }
             RejectReason::Estopped => "daemon is e-stopped: send reset first",
             RejectReason::Faulted => "daemon is faulted: check the fault, then send reset",
             RejectReason::UnusedFieldSet => "a value is set on an axis the goal space does not use",
             RejectReason::ShuttingDown => "daemon is shutting down",
-            RejectReason::StillBraking => "the arm is still braking: send reset again once it is at rest",
+            RejectReason::StillBraking => {
+                "the arm is still braking: send reset again once it is at rest"
+            }
         }
     }
 }
@@ -324,7 +336,10 @@ mod tests {
         let mut req = CommandRequest::new(CommandKind::Stop, 1);
         assert_eq!(req.validate(), Ok(Command::Stop));
         req.kind = 77;
-        assert_eq!(req.validate().unwrap_err().reason, RejectReason::UnknownCommand);
+        assert_eq!(
+            req.validate().unwrap_err().reason,
+            RejectReason::UnknownCommand
+        );
         req.header.magic = MAGIC.swap_bytes();
         assert_eq!(req.validate().unwrap_err().reason, RejectReason::BadMagic);
     }

@@ -69,7 +69,9 @@ pub fn decode(coeffs: &[f64], out: &mut [f64]) {
     let m = coeffs.len().min(n);
     for (i, p) in out.iter_mut().enumerate() {
         let mut sum = 0.0;
-        for_each_cos(sample_angle(i, n), m, |k, c| sum += weight(k, n) * coeffs[k] * c);
+        for_each_cos(sample_angle(i, n), m, |k, c| {
+            sum += weight(k, n) * coeffs[k] * c
+        });
         *p = sum;
     }
 }
@@ -86,7 +88,11 @@ mod tests {
             .map(|n| {
                 (1..=a.len())
                     .map(|k| {
-                        let w = if k == 1 { 1.0 / nn.sqrt() } else { (2.0 / nn).sqrt() };
+                        let w = if k == 1 {
+                            1.0 / nn.sqrt()
+                        } else {
+                            (2.0 / nn).sqrt()
+                        };
                         w * a[k - 1]
                             * (core::f64::consts::PI * (2 * n - 1) as f64 * (k - 1) as f64
                                 / (2.0 * nn))
@@ -102,7 +108,11 @@ mod tests {
         let nn = p.len() as f64;
         (1..=p.len())
             .map(|k| {
-                let w = if k == 1 { 1.0 / nn.sqrt() } else { (2.0 / nn).sqrt() };
+                let w = if k == 1 {
+                    1.0 / nn.sqrt()
+                } else {
+                    (2.0 / nn).sqrt()
+                };
                 w * (1..=p.len())
                     .map(|n| {
                         p[n - 1]
@@ -119,7 +129,9 @@ mod tests {
         let mut s = seed;
         (0..len)
             .map(|_| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
             })
             .collect()
@@ -127,7 +139,13 @@ mod tests {
 
     #[test]
     fn decode_equals_eq8_term_by_term() {
-        for &(m, n) in &[(1, 2), (5, 20), (7, 100), (MAX_DCT_COEFFS, MAX_WAYPOINTS), (20, 20)] {
+        for &(m, n) in &[
+            (1, 2),
+            (5, 20),
+            (7, 100),
+            (MAX_DCT_COEFFS, MAX_WAYPOINTS),
+            (20, 20),
+        ] {
             let a = pseudo_random(m as u64 * 31 + n as u64, m);
             let mut out = vec![0.0; n];
             decode(&a, &mut out);
@@ -158,12 +176,18 @@ mod tests {
     fn truncation_keeps_smooth_paths_close() {
         // A smooth path is captured by 5 coefficients of 20 (the paper's setting).
         let n = 20;
-        let p: Vec<f64> = (0..n).map(|i| (i as f64 / (n - 1) as f64 * 1.5).sin()).collect();
+        let p: Vec<f64> = (0..n)
+            .map(|i| (i as f64 / (n - 1) as f64 * 1.5).sin())
+            .collect();
         let mut a = [0.0; 5];
         encode(&p, &mut a);
         let mut back = vec![0.0; n];
         decode(&a, &mut back);
-        let worst = back.iter().zip(&p).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let worst = back
+            .iter()
+            .zip(&p)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
         // Measured: 0.038 of a unit-range path; the truncation error is largest at the ends.
         assert!(worst < 0.05, "worst {worst}");
     }

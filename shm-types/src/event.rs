@@ -1,7 +1,7 @@
 //! Goal life-cycle events on `<prefix>/goal_events`.
 
+use crate::{Header, Joints, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
-use crate::{wire_enum, Header, Joints};
 
 wire_enum! {
     /// What happened to a goal.

@@ -1,12 +1,12 @@
 //! Motion goals: waypoints with a duration, or DCT coefficients per axis, in
 //! joint space or in the end-effector plane.
 
-use iceoryx2::prelude::ZeroCopySend;
 use crate::command::RejectReason;
 use crate::{
-    dct, wire_enum, Joints, MAX_DCT_COEFFS, MAX_DURATION_S, MAX_JOINT_RAD, MAX_PLANE_COORD_M,
-    MAX_WAYPOINTS, NUM_JOINTS,
+    Joints, MAX_DCT_COEFFS, MAX_DURATION_S, MAX_JOINT_RAD, MAX_PLANE_COORD_M, MAX_WAYPOINTS,
+    NUM_JOINTS, dct, wire_enum,
 };
+use iceoryx2::prelude::ZeroCopySend;
 
 wire_enum! {
     /// Which space a goal's values live in.
@@ -122,7 +122,9 @@ impl MotionGoal {
             (GoalSpace::Plane, GoalForm::Waypoints) => MAX_PLANE_COORD_M,
             // A coefficient is a sum over N samples weighted by sqrt(2/N): its
             // magnitude is at most sqrt(2N) times the largest sample.
-            (GoalSpace::Joint, GoalForm::Dct) => MAX_JOINT_RAD * (2.0 * MAX_WAYPOINTS as f64).sqrt(),
+            (GoalSpace::Joint, GoalForm::Dct) => {
+                MAX_JOINT_RAD * (2.0 * MAX_WAYPOINTS as f64).sqrt()
+            }
             (GoalSpace::Plane, GoalForm::Dct) => {
                 MAX_PLANE_COORD_M * (2.0 * MAX_WAYPOINTS as f64).sqrt()
             }
@@ -283,14 +285,18 @@ mod tests {
     #[test]
     fn rejects_each_bad_field_with_its_reason() {
         let good = plane(&[[0.6, 0.0]], 1.0);
-        let cases: [(fn(&mut MotionGoal), RejectReason); 10] = [
+        type Case = (fn(&mut MotionGoal), RejectReason);
+        let cases: [Case; 10] = [
             (|g| g.space = 9, RejectReason::UnknownGoalSpace),
             (|g| g.form = 0, RejectReason::UnknownGoalForm),
             (|g| g.duration_s = 0.0, RejectReason::BadDuration),
             (|g| g.duration_s = -1.0, RejectReason::BadDuration),
             (|g| g.duration_s = f64::NAN, RejectReason::NonFinite),
             (|g| g.count = 0, RejectReason::NoWaypoints),
-            (|g| g.count = MAX_WAYPOINTS as u32 + 1, RejectReason::TooManyWaypoints),
+            (
+                |g| g.count = MAX_WAYPOINTS as u32 + 1,
+                RejectReason::TooManyWaypoints,
+            ),
             (|g| g.points[0][1] = f64::INFINITY, RejectReason::NonFinite),
             (|g| g.points[0][0] = 1e6, RejectReason::OutOfRange),
             (|g| g.points[0][4] = 0.1, RejectReason::UnusedFieldSet),
@@ -337,11 +343,20 @@ mod tests {
         g.count = 5;
         g.duration_s = 1.0;
         g.samples = 4;
-        assert_eq!(g.validate().unwrap_err().reason, RejectReason::BadSampleCount);
+        assert_eq!(
+            g.validate().unwrap_err().reason,
+            RejectReason::BadSampleCount
+        );
         g.samples = MAX_WAYPOINTS as u32 + 1;
-        assert_eq!(g.validate().unwrap_err().reason, RejectReason::TooManyWaypoints);
+        assert_eq!(
+            g.validate().unwrap_err().reason,
+            RejectReason::TooManyWaypoints
+        );
         g.samples = 20;
         g.count = MAX_DCT_COEFFS as u32 + 1;
-        assert_eq!(g.validate().unwrap_err().reason, RejectReason::TooManyCoefficients);
+        assert_eq!(
+            g.validate().unwrap_err().reason,
+            RejectReason::TooManyCoefficients
+        );
     }
 }

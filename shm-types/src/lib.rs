@@ -35,7 +35,7 @@ pub mod goal;
 pub mod services;
 pub mod state;
 
-pub use command::{Command, CommandKind, CommandReply, CommandRequest, ReplyStatus, RejectReason};
+pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
 pub use state::{FaultCode, LimitSet, Mode, StateSample};

@@ -1,7 +1,7 @@
 //! The per-cycle state sample `mimicd` publishes on `<prefix>/state`.
 
+use crate::{Header, Joints, NUM_JOINTS, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
-use crate::{wire_enum, Header, Joints, NUM_JOINTS};
 
 wire_enum! {
     /// The daemon's state machine.

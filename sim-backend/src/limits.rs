@@ -68,7 +68,7 @@ impl JointLimits {
         }
     }
 
-    /// `value` clamped into the range of every joint. Never panics: NaN bounds
+    /// `q` clamped into the range of every joint. Never panics: NaN bounds
     /// are ignored, a NaN value stays NaN.
     pub fn clamp(&self, q: &Joints) -> Joints {
         let mut out = *q;

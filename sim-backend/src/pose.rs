@@ -60,7 +60,8 @@ impl Pose {
                 let dot = r[0][i] * r[0][j] + r[1][i] * r[1][j] + r[2][i] * r[2][j];
                 let expected = if i == j { 1.0 } else { 0.0 };
                 // Written so that NaN fails the test.
-                if !((dot - expected).abs() <= tol) {
+                let close = (dot - expected).abs() <= tol;
+                if !close {
                     return false;
                 }
             }
@@ -152,7 +153,8 @@ pub(crate) fn column(m: &Mat3, j: usize) -> [f64; 3] {
 
 /// Determinant of `m`.
 pub(crate) fn det3(m: &Mat3) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
@@ -167,6 +169,7 @@ pub(crate) fn norm3(v: &[f64; 3]) -> f64 {
 }
 
 /// Rotation about z by `angle` radians.
+#[cfg(test)]
 pub(crate) fn rot_z(angle: f64) -> Mat3 {
     let (s, c) = angle.sin_cos();
     [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]

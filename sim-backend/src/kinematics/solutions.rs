@@ -11,10 +11,22 @@ use crate::{Joints, NUM_JOINTS};
 /// down) and bit 0 the wrist (0: J5 ≥ 0, 1: J5 ≤ 0, the "flipped" wrist). The index
 /// only means that when all eight solutions are present, as they are for any
 /// reachable pose; see [`IkBranch`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// The fields are public for plain access; only the first `len` entries of
+/// `solutions` are meaningful (equality compares only those), and the accessors
+/// stay safe whatever `len` holds.
+#[derive(Debug, Clone, Copy)]
 pub struct IkSolutions {
-    solutions: [Joints; IkSolutions::CAPACITY],
-    len: usize,
+    /// Storage; entries from `len` on are stale.
+    pub solutions: [Joints; IkSolutions::CAPACITY],
+    /// Number of solutions held (at most [`IkSolutions::CAPACITY`]).
+    pub len: usize,
+}
+
+impl PartialEq for IkSolutions {
+    fn eq(&self, other: &Self) -> bool {
+        self.as_slice() == other.as_slice()
+    }
 }
 
 impl Default for IkSolutions {
@@ -38,12 +50,12 @@ impl IkSolutions {
 
     /// Number of solutions held.
     pub fn len(&self) -> usize {
-        self.len
+        self.as_slice().len()
     }
 
     /// True when no solution is held.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
     }
 
     /// The solutions held, in branch order.
@@ -107,7 +119,9 @@ impl IkBranch {
 
     /// The index of this branch in a full [`IkSolutions`].
     pub const fn index(self) -> usize {
-        (self.shoulder_back as usize) << 2 | (self.elbow_down as usize) << 1 | self.wrist_flipped as usize
+        (self.shoulder_back as usize) << 2
+            | (self.elbow_down as usize) << 1
+            | self.wrist_flipped as usize
     }
 }
 
@@ -127,6 +141,10 @@ mod tests {
         s.clear();
         assert!(s.is_empty());
         assert_eq!(s.as_slice().len(), 0);
+        assert_eq!(s, IkSolutions::new());
+        s.len = 99;
+        assert_eq!(s.len(), 0);
+        assert!(s.iter().next().is_none());
     }
 
     #[test]

@@ -1,0 +1,95 @@
+//! Proves with a counting global allocator that the per-cycle calls of the
+//! simulator never touch the heap: `forward`, `inverse_all`, `inverse_nearest`,
+//! `SimArm::step` (also while faulted and on bad input) and the readers.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use mimic_sim::{IkSolutions, Joints, Kinematics, Pose, SimArm, SimConfig};
+
+/// Counts allocations made on the current thread (a thread-local, so that the test
+/// harness's own threads do not disturb the count).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the thread-local may already be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.with(Cell::get);
+    f();
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+#[test]
+fn per_cycle_calls_do_not_allocate() {
+    let mut arm = SimArm::new(SimConfig::default());
+    let kin: Kinematics = *arm.kinematics();
+    let limits = *arm.limits();
+    let plane = *arm.plane();
+    let start = arm.measured();
+    let mut solutions = IkSolutions::new();
+    let mut nan_setpoint: Joints = start;
+    nan_setpoint[3] = f64::NAN;
+    let bad_pose = Pose::new([[f64::NAN; 3]; 3], [f64::INFINITY; 3]);
+
+    let n = allocations_during(|| {
+        let mut acc = 0.0;
+        for k in 0..5_000 {
+            let t = k as f64 * 0.001;
+            let pose = plane.pose(0.6 + 0.1 * t.sin(), 0.2 * t.cos());
+            acc += kin.inverse_all(&pose, &mut solutions) as f64;
+            let q = kin
+                .inverse_nearest(&pose, &arm.measured(), &limits)
+                .unwrap_or(start);
+            acc += kin.forward(&q).translation[0];
+            arm.step(&q, 0.001);
+            acc += arm.ee_position()[2] + arm.measured_velocity()[0];
+            acc += kin
+                .inverse_nearest(&bad_pose, &q, &limits)
+                .map_or(1.0, |v| v[0]);
+        }
+        // Faults and bad input on the step path.
+        arm.step(&nan_setpoint, 0.001);
+        arm.step(&start, 0.001);
+        arm.inject_fault();
+        arm.clear_fault();
+        arm.reset_to(&start);
+        arm.step(&start, f64::NAN);
+        std::hint::black_box(acc);
+    });
+    assert_eq!(n, 0, "{n} heap allocations in the per-cycle calls");
+    // The counter itself works.
+    assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);
+}
