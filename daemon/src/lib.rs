@@ -40,3 +40,4 @@ pub mod generator;
 pub mod ipc;
 pub mod monitor;
 pub mod reference;
+pub mod runtime;

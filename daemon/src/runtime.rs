@@ -1,0 +1,295 @@
+//! The daemon's loop: shared memory, the controller and a clock.
+//!
+//! One cycle: read the backend → take at most `max_commands_per_cycle`
+//! commands from `<prefix>/command` (each copied out of shared memory before it
+//! is validated, so a client cannot change it under the validator) → run the
+//! controller → publish the state sample and any goal events → wait for the
+//! next deadline. Logging leaves the loop through a bounded channel to a writer
+//! thread; a full channel drops the record and counts it, the loop never waits.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::time::{Duration, Instant};
+
+use mimic_shm_types::{
+    CommandKind, CommandReply, CommandRequest, FaultCode, GoalEvent, Mode, RejectReason,
+    ReplyStatus,
+};
+
+use crate::backend::{Backend, BackendStartError, SimBackend};
+use crate::clock::{Clock, RealtimeClock, VirtualClock};
+use crate::config::{BackendKind, ClockKind, DaemonConfig};
+use crate::controller::Controller;
+use crate::ipc::{DaemonPorts, IpcError, PortConfig};
+use crate::monitor::Violation;
+
+/// Longest a shutdown waits for the arm to come to rest, in control time.
+const SHUTDOWN_BRAKE_LIMIT_S: f64 = 10.0;
+/// Default spin before a realtime deadline when the config does not say.
+const DEFAULT_SPIN_US: u64 = 100;
+/// Capacity of the log channel.
+const LOG_CAPACITY: usize = 4096;
+
+/// What went wrong starting or running the daemon.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RuntimeError {
+    /// The shared-memory services could not be opened.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The backend did not start.
+    #[error(transparent)]
+    Backend(#[from] BackendStartError),
+}
+
+/// A record the loop hands to the log writer. `Copy`, no strings.
+#[derive(Debug, Clone, Copy)]
+enum LoopLog {
+    Command {
+        kind: u32,
+        reply: CommandReply,
+    },
+    Event(GoalEvent),
+    Mode {
+        cycle: u64,
+        mode: Mode,
+        fault: FaultCode,
+        violation: Option<Violation>,
+    },
+}
+
+/// Summary of a run, for the exit log line and the tests.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunReport {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Commands handled.
+    pub commands: u64,
+    /// Deadlines missed.
+    pub deadline_misses: u64,
+    /// Largest wake-up lateness, nanoseconds (realtime clock).
+    pub max_lateness_ns: u64,
+    /// Log records dropped because the writer fell behind.
+    pub logs_dropped: u64,
+}
+
+fn log_writer(rx: Receiver<LoopLog>) {
+    for record in rx {
+        match record {
+            LoopLog::Command { kind, reply } => {
+                let kind = CommandKind::from_code(kind).map_or("unknown", CommandKind::name);
+                match ReplyStatus::from_code(reply.status) {
+                    Some(ReplyStatus::Accepted) => tracing::info!(
+                        cycle = reply.cycle,
+                        request = reply.request_id,
+                        goal = reply.goal_id,
+                        "{kind} accepted"
+                    ),
+                    _ => {
+                        let reason = RejectReason::from_code(reply.reason)
+                            .map_or("unknown reason", RejectReason::describe);
+                        let index = (reply.index != CommandReply::NO_INDEX).then_some(reply.index);
+                        tracing::warn!(
+                            cycle = reply.cycle,
+                            request = reply.request_id,
+                            ?index,
+                            "{kind} rejected: {reason}"
+                        );
+                    }
+                }
+            }
+            LoopLog::Event(e) => {
+                let kind = e.kind().map_or("unknown", |k| k.name());
+                let reason = e.reason().map_or("unknown", |r| r.name());
+                tracing::info!(cycle = e.cycle, goal = e.goal_id, reason, "goal {kind}");
+            }
+            LoopLog::Mode {
+                cycle,
+                mode,
+                fault,
+                violation,
+            } => match (fault, violation) {
+                (FaultCode::None, _) => tracing::info!(cycle, "mode {mode}"),
+                (_, Some(v)) => tracing::error!(cycle, "mode {mode}: fault {fault}: {v}"),
+                (_, None) => tracing::error!(cycle, "mode {mode}: fault {fault}"),
+            },
+        }
+    }
+}
+
+fn send_log(tx: &SyncSender<LoopLog>, record: LoopLog, dropped: &mut u64) {
+    if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = tx.try_send(record) {
+        *dropped += 1;
+    }
+}
+
+/// Applies the realtime settings that the system permits; logs the rest.
+fn apply_realtime(config: &DaemonConfig) {
+    let rt = &config.realtime;
+    if rt.lock_memory {
+        // SAFETY: mlockall has no memory-safety preconditions.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        if rc == 0 {
+            tracing::info!("memory locked (mlockall)");
+        } else {
+            tracing::warn!(
+                "mlockall not permitted ({}); running without locked memory (grant CAP_IPC_LOCK or raise RLIMIT_MEMLOCK)",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+    if let Some(cpu) = rt.cpu {
+        // SAFETY: the set is zero-initialised and only manipulated by libc macros.
+        let rc = unsafe {
+            let mut set: libc::cpu_set_t = core::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set)
+        };
+        if rc == 0 {
+            tracing::info!(cpu, "loop pinned to CPU");
+        } else {
+            tracing::warn!(
+                cpu,
+                "CPU pinning failed ({}); running unpinned",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+    if let Some(priority) = rt.fifo_priority {
+        let param = libc::sched_param {
+            sched_priority: priority,
+        };
+        // SAFETY: param is a valid sched_param for this call.
+        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+        if rc == 0 {
+            tracing::info!(priority, "loop runs SCHED_FIFO");
+        } else {
+            tracing::warn!(
+                priority,
+                "SCHED_FIFO not permitted ({}); running with the default scheduler (grant CAP_SYS_NICE or set rtprio in limits.conf)",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+}
+
+/// Runs the daemon until `stop` is set, then brakes the arm to rest and
+/// returns. Blocks the calling thread, which becomes the loop thread.
+pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, RuntimeError> {
+    let mut ports = DaemonPorts::open(&config.prefix, &PortConfig::default())?;
+    let backend = match config.backend {
+        BackendKind::Sim => SimBackend::new(config.sim),
+    };
+    run_with(config, backend, &mut ports, stop)
+}
+
+/// [`run`] over a given backend and ports.
+pub fn run_with<B: Backend>(
+    config: &DaemonConfig,
+    mut backend: B,
+    ports: &mut DaemonPorts,
+    stop: &AtomicBool,
+) -> Result<RunReport, RuntimeError> {
+    let initial = backend.start()?;
+    let backend_name = backend.name();
+    let mut controller = Controller::new(config, backend, initial);
+    let period = Duration::from_secs_f64(config.period_s());
+    let mut clock = match config.clock {
+        ClockKind::Realtime => {
+            apply_realtime(config);
+            let spin = Duration::from_micros(config.realtime.spin_us.unwrap_or(DEFAULT_SPIN_US));
+            Clock::Realtime(RealtimeClock::new(period, spin))
+        }
+        ClockKind::Virtual => Clock::Virtual(VirtualClock::new(period)),
+    };
+    let (tx, rx) = sync_channel::<LoopLog>(LOG_CAPACITY);
+    let writer = std::thread::Builder::new()
+        .name("mimicd-log".into())
+        .spawn(move || log_writer(rx))
+        .ok();
+    tracing::info!(
+        prefix = %config.prefix,
+        backend = backend_name,
+        clock = ?config.clock,
+        rate_hz = config.rate_hz,
+        "mimicd running"
+    );
+
+    // Preallocated copy of the request being handled (12 kB).
+    let mut request = Box::new(CommandRequest::new(CommandKind::Stop, 0));
+    let mut report = RunReport::default();
+    let mut last_mode = (Mode::Idle, FaultCode::None);
+    let mut shutdown_at: Option<u64> = None;
+    let brake_limit = (SHUTDOWN_BRAKE_LIMIT_S / config.period_s()) as u64;
+    let max_commands = config.max_commands_per_cycle;
+
+    loop {
+        let started = Instant::now();
+        controller.begin_cycle();
+        let handled = ports.serve_commands(max_commands, |shared| {
+            *request = *shared;
+            let reply = controller.handle_command(&request);
+            send_log(
+                &tx,
+                LoopLog::Command {
+                    kind: request.kind,
+                    reply,
+                },
+                &mut report.logs_dropped,
+            );
+            reply
+        });
+        report.commands += handled as u64;
+        let sample = *controller.end_cycle();
+        ports.publish_state(&sample);
+        while let Some(event) = controller.pop_event() {
+            ports.publish_event(&event);
+            send_log(&tx, LoopLog::Event(event), &mut report.logs_dropped);
+        }
+        let mode = (controller.mode(), controller.fault());
+        if mode != last_mode {
+            last_mode = mode;
+            send_log(
+                &tx,
+                LoopLog::Mode {
+                    cycle: sample.cycle,
+                    mode: mode.0,
+                    fault: mode.1,
+                    violation: controller.last_violation(),
+                },
+                &mut report.logs_dropped,
+            );
+        }
+        controller.note_compute_ns(started.elapsed().as_nanos() as u64);
+
+        if stop.load(Ordering::Relaxed) && shutdown_at.is_none() {
+            controller.request_shutdown();
+            shutdown_at = Some(sample.cycle);
+        }
+        if let Some(at) = shutdown_at
+            && (controller.setpoint().is_at_rest() || sample.cycle - at > brake_limit)
+        {
+            report.cycles = sample.cycle + 1;
+            break;
+        }
+        let tick = clock.wait(controller.is_busy() || handled > 0);
+        controller.note_deadline(tick.missed);
+        report.max_lateness_ns = report.max_lateness_ns.max(tick.lateness_ns);
+    }
+
+    report.deadline_misses = controller.sample().deadline_misses;
+    controller.backend_mut().stop();
+    drop(tx);
+    if let Some(writer) = writer {
+        let _ = writer.join();
+    }
+    tracing::info!(
+        cycles = report.cycles,
+        commands = report.commands,
+        deadline_misses = report.deadline_misses,
+        max_lateness_us = report.max_lateness_ns / 1000,
+        logs_dropped = report.logs_dropped,
+        "mimicd stopped, arm at rest"
+    );
+    Ok(report)
+}
