@@ -217,6 +217,20 @@ impl CommandRequest {
         Ok(req)
     }
 
+    /// Reads a request from raw bytes (a C client's buffer, a fuzzer's input).
+    /// `None` when `bytes` is shorter than the request. Every bit pattern is a
+    /// valid `CommandRequest` (it holds only integers and floats and has no
+    /// padding): what it *means* is decided by [`CommandRequest::validate`].
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() < core::mem::size_of::<Self>() {
+            return None;
+        }
+        // SAFETY: the length was checked, the read is unaligned-safe, and every
+        // bit pattern is a valid value of this plain-old-data struct (no
+        // padding: checked by the size assertion below).
+        Some(unsafe { core::ptr::read_unaligned(bytes.as_ptr().cast::<Self>()) })
+    }
+
     /// Validates every field a peer controls.
     pub fn validate(&self) -> Result<Command<'_>, Rejection> {
         self.header.check()?;
@@ -230,6 +244,12 @@ impl CommandRequest {
         })
     }
 }
+
+// Layout is part of the contract: no padding, 8-byte alignment.
+const _: () =
+    assert!(core::mem::size_of::<CommandRequest>() == 24 + 24 + 8 * NUM_JOINTS * MAX_WAYPOINTS);
+const _: () = assert!(core::mem::align_of::<CommandRequest>() == 8);
+const _: () = assert!(core::mem::size_of::<CommandReply>() == 48);
 
 wire_enum! {
     /// Whether a command was accepted.

@@ -1,0 +1,114 @@
+//! A counting global allocator proves that the control cycle allocates nothing
+//! after start-up: 10,000 cycles of executing goals, with new goals, stops and
+//! an e-stop/reset accepted along the way.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use mimic_daemon::backend::{Backend, SimBackend};
+use mimic_daemon::config::DaemonConfig;
+use mimic_daemon::controller::Controller;
+use mimic_shm_types::{CommandKind, CommandRequest, GoalSpace, Mode};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_cycles_of_goals_allocate_nothing() {
+    let config = DaemonConfig::default();
+    let mut backend = SimBackend::new(config.sim);
+    let initial = backend.start().unwrap();
+    let mut c = Controller::new(&config, backend, initial);
+
+    // Every request is built before counting starts (building is the client's work).
+    let star: Vec<[f64; 2]> = (0..10)
+        .map(|i| {
+            let r = if i % 2 == 0 { 0.12 } else { 0.05 };
+            let a = std::f64::consts::PI * (0.5 + i as f64 / 5.0);
+            [0.65 + r * a.cos(), r * a.sin()]
+        })
+        .collect();
+    let plane = CommandRequest::plane_move(1, 1.5, &star).unwrap();
+    let mut joints = c.setpoint().position;
+    joints[0] += 0.3;
+    joints[3] -= 0.4;
+    let joint = CommandRequest::joint_move(2, 0.8, &[joints]).unwrap();
+    let xs = [2.9, -0.05, 0.02, 0.0, 0.01];
+    let ys = [0.0, 0.3, 0.0, -0.02, 0.0];
+    let dct = CommandRequest::dct_move(3, GoalSpace::Plane, 1.2, 20, &[&xs, &ys]).unwrap();
+    let stop = CommandRequest::new(CommandKind::Stop, 4);
+    let estop = CommandRequest::new(CommandKind::Estop, 5);
+    let reset = CommandRequest::new(CommandKind::Reset, 6);
+    let mut bad = plane;
+    bad.goal.points[3][0] = f64::NAN;
+    // Warm up one cycle, then count.
+    c.begin_cycle();
+    c.end_cycle();
+
+    COUNTING.store(true, Ordering::SeqCst);
+    let script = [
+        &plane, &joint, &dct, &bad, &plane, &stop, &dct, &estop, &reset, &joint,
+    ];
+    let mut next = 0;
+    let mut accepted = 0;
+    let mut moving_cycles = 0;
+    for cycle in 0..10_000u64 {
+        c.begin_cycle();
+        // A command every 900 cycles: goals preempt, stop and estop interrupt.
+        if cycle % 900 == 0 {
+            let reply = c.handle_command(script[next % script.len()]);
+            accepted += reply.outcome().is_ok() as u32;
+            next += 1;
+        }
+        if c.mode() == Mode::Estopped && c.setpoint().is_at_rest() {
+            c.handle_command(&reset);
+        }
+        c.end_cycle();
+        while c.pop_event().is_some() {}
+        moving_cycles += (c.mode() == Mode::Moving) as u32;
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+
+    let allocations = ALLOCATIONS.load(Ordering::SeqCst);
+    println!(
+        "{accepted} commands accepted, {moving_cycles} cycles moving, {allocations} allocations"
+    );
+    assert!(
+        accepted >= 9,
+        "the script must really run goals ({accepted} accepted)"
+    );
+    assert!(
+        moving_cycles > 5_000,
+        "goals must really execute ({moving_cycles} cycles moving)"
+    );
+    assert_ne!(c.mode(), Mode::Faulted);
+    assert_eq!(allocations, 0, "the control cycle allocated");
+}
