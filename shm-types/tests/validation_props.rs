@@ -11,7 +11,7 @@ fn check(req: &CommandRequest) {
     if let Ok(Command::Move(goal)) = req.validate() {
         let mut out = [[0.0; NUM_JOINTS]; MAX_WAYPOINTS];
         let n = goal.write_waypoints(&mut out);
-        assert!(n >= 1 && n <= MAX_WAYPOINTS);
+        assert!((1..=MAX_WAYPOINTS).contains(&n));
         assert!(out[..n].iter().flatten().all(|v| v.is_finite()));
     }
 }
