@@ -24,7 +24,7 @@ use mimic_sim::{EePlane, JointLimits, Kinematics};
 use crate::backend::{Backend, Measured};
 use crate::config::DaemonConfig;
 use crate::events::EventQueue;
-use crate::generator::{BrakeKind, MotionGenerator, SetpointState, StepStatus};
+use crate::generator::{MotionGenerator, SetpointState, StepStatus};
 use crate::monitor::{LimitMonitor, Violation};
 use crate::reference::ReferencePath;
 
@@ -422,18 +422,18 @@ impl<B: Backend> Controller<B> {
             Mode::Idle => Ok(StepStatus::Reached),
             Mode::Moving => self.step_goal(),
             Mode::Stopping => {
-                let r = self.generator.brake(BrakeKind::Synchronised);
+                let r = self.generator.brake();
                 if r == Ok(StepStatus::Reached) {
                     self.mode = Mode::Idle;
                 }
                 r
             }
-            Mode::Estopped | Mode::Faulted => self.generator.brake(BrakeKind::Fastest),
+            Mode::Estopped | Mode::Faulted => self.generator.brake(),
         };
         if stepped.is_err() {
             self.generator.restore(previous);
             self.enter_fault(FaultCode::Generator, None);
-            let _ = self.generator.brake(BrakeKind::Fastest);
+            let _ = self.generator.brake();
         }
         if let Err(violation) = self.monitor.check(&self.generator.state().position) {
             // Never send a setpoint that breaks a limit: roll back, fault, and
@@ -441,7 +441,7 @@ impl<B: Backend> Controller<B> {
             self.last_violation = Some(violation);
             self.enter_fault(violation.code, Some(violation.joint));
             self.generator.restore(previous);
-            let braked = self.generator.brake(BrakeKind::Fastest);
+            let braked = self.generator.brake();
             if braked.is_err()
                 || self
                     .monitor
@@ -536,7 +536,7 @@ impl<B: Backend> Controller<B> {
     fn abort_unreachable(&mut self) -> StepStatus {
         self.abort_goal(AbortReason::Unreachable);
         self.mode = Mode::Stopping;
-        match self.generator.brake(BrakeKind::Synchronised) {
+        match self.generator.brake() {
             Ok(s) => s,
             Err(_) => StepStatus::Working,
         }

@@ -9,9 +9,12 @@
 //!   the output lags instead of breaking a limit; the joint ranges are given to
 //!   Ruckig as position limits.
 //! - **Braking** (`Ruckig`, velocity interface, target velocity and acceleration
-//!   zero): `stop` brakes with all joints time-synchronised (they come to rest
-//!   together, keeping the direction of motion), `estop` and faults brake every
-//!   joint on its own time-optimal profile, the fastest stop within the limits.
+//!   zero, every joint on its own time-optimal profile): the fastest stop within
+//!   the limits, for `stop`, `estop`, faults and shutdown alike (what differs is
+//!   what the daemon does afterwards). A time-synchronised stop would keep the
+//!   path direction, but rsruckig 3.0.1's synchronised velocity interface was
+//!   seen to exceed a jerk limit by 46 % (regression test below), and the
+//!   stop-within-range check verifies exactly this profile.
 //!
 //! Both run on stack-allocated six-DoF arrays: no allocation per cycle on the
 //! success path. Their error path formats a message string, so the inputs are
@@ -52,15 +55,6 @@ impl SetpointState {
     }
 }
 
-/// How to brake.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BrakeKind {
-    /// All joints reach rest together (operator `stop`, shutdown).
-    Synchronised,
-    /// Every joint on its own fastest profile (`estop`, faults).
-    Fastest,
-}
-
 /// Outcome of one generator step. `Copy`, no strings: it is on the cycle path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StepStatus {
@@ -92,7 +86,7 @@ pub struct MotionGenerator {
     brake: Ruckig<NUM_JOINTS, IgnoreErrorHandler>,
     brake_input: InputParameter<NUM_JOINTS>,
     brake_output: OutputParameter<NUM_JOINTS>,
-    braking: Option<BrakeKind>,
+    braking: bool,
     probe: Ruckig<NUM_JOINTS, IgnoreErrorHandler>,
     probe_input: InputParameter<NUM_JOINTS>,
     probe_trajectory: Trajectory<NUM_JOINTS>,
@@ -138,7 +132,7 @@ impl MotionGenerator {
             brake: Ruckig::new(None, dt),
             brake_input,
             brake_output: OutputParameter::new(None),
-            braking: None,
+            braking: false,
             probe: Ruckig::new(None, dt),
             probe_input,
             probe_trajectory: Trajectory::new(None),
@@ -155,7 +149,7 @@ impl MotionGenerator {
     pub fn reset_to(&mut self, q: Joints) {
         self.state = SetpointState::at_rest(q);
         self.tracker.reset();
-        self.braking = None;
+        self.braking = false;
     }
 
     /// The commanded state after the last step.
@@ -168,7 +162,7 @@ impl MotionGenerator {
     pub fn restore(&mut self, state: SetpointState) {
         self.state = state;
         self.tracker.reset();
-        self.braking = None;
+        self.braking = false;
     }
 
     /// Microseconds the last Ruckig calculation took.
@@ -220,7 +214,7 @@ impl MotionGenerator {
         velocity: &Joints,
         acceleration: &Joints,
     ) -> Result<StepStatus, GeneratorError> {
-        if self.braking.take().is_some() {
+        if core::mem::take(&mut self.braking) {
             // The tracker's fallback plan predates the braking: forget it.
             self.tracker.reset();
         }
@@ -249,7 +243,7 @@ impl MotionGenerator {
             // so its fastest stop stays inside every range).
             self.state = previous;
             self.tracker.reset();
-            self.brake(BrakeKind::Fastest)?;
+            self.brake()?;
             return Ok(StepStatus::Working);
         }
         match status {
@@ -272,22 +266,18 @@ impl MotionGenerator {
     }
 
     /// One braking step; `Reached` once at rest (then it holds).
-    pub fn brake(&mut self, kind: BrakeKind) -> Result<StepStatus, GeneratorError> {
+    pub fn brake(&mut self) -> Result<StepStatus, GeneratorError> {
         if self.state.is_at_rest() {
-            self.braking = Some(kind);
+            self.braking = true;
             return Ok(StepStatus::Reached);
         }
-        if self.braking != Some(kind) {
+        if !self.braking {
             Self::load_current(&mut self.brake_input, &self.state);
             for j in 0..NUM_JOINTS {
                 self.brake_input.target_velocity[j] = 0.0;
                 self.brake_input.target_acceleration[j] = 0.0;
             }
-            self.brake_input.synchronization = match kind {
-                BrakeKind::Synchronised => Synchronization::None,
-                BrakeKind::Fastest => Synchronization::None,
-            };
-            self.braking = Some(kind);
+            self.braking = true;
         }
         let result = self.brake.update(&self.brake_input, &mut self.brake_output);
         self.last_calc_us = self.brake_output.calculation_duration;
@@ -335,6 +325,77 @@ mod tests {
         assert!(g.state().is_at_rest());
     }
 
+    /// Regression: braking from a state at the acceleration limit once broke
+    /// the jerk limit by 46 % (rsruckig's time-synchronised velocity
+    /// interface); the state is the one the seeded 1000-goal test hit.
+    #[test]
+    fn braking_from_the_acceleration_limit_keeps_the_jerk_limit() {
+        let d = crate::config::MotionLimits::default();
+        let limits = LimitSet {
+            pos_min: mimic_sim::JointLimits::default().min,
+            pos_max: mimic_sim::JointLimits::default().max,
+            vel: d.vel,
+            acc: d.acc,
+            jerk: d.jerk,
+        };
+        let state = SetpointState {
+            position: [
+                -0.0161790030831517,
+                0.8620612572400757,
+                2.061317384815587,
+                0.17201920966228815,
+                0.44660158153137497,
+                0.30780778243177337,
+            ],
+            velocity: [
+                -1.0120281343081852,
+                0.6545992492937561,
+                0.3063569229136684,
+                0.27430006518219807,
+                0.4562702616224242,
+                0.7656780306441082,
+            ],
+            acceleration: [
+                1.499999999999991,
+                0.8146291119589621,
+                -6.0,
+                -8.0,
+                8.0,
+                -4.847877262371995,
+            ],
+        };
+        {
+            let mut g = MotionGenerator::new(0.001, &limits, state.position);
+            g.restore(state);
+            // Positions one and two periods back, on the state's own parabola.
+            let back = |k: f64| -> Joints {
+                let t = -k * 0.001;
+                core::array::from_fn(|j| {
+                    state.position[j] + state.velocity[j] * t + 0.5 * state.acceleration[j] * t * t
+                })
+            };
+            let mut stream = vec![back(2.0), back(1.0), state.position];
+            while g.brake().unwrap() == StepStatus::Working {
+                stream.push(g.state().position);
+                assert!(stream.len() < 5_000);
+            }
+            for w in stream.windows(4) {
+                for j in 0..NUM_JOINTS {
+                    let dt = 0.001;
+                    let v = |a: usize, b: usize| (w[b][j] - w[a][j]) / dt;
+                    let acc = (v(2, 3) - v(1, 2)) / dt;
+                    let jerk = (acc - (v(1, 2) - v(0, 1)) / dt) / dt;
+                    assert!(v(2, 3).abs() <= limits.vel[j] * (1.0 + 1e-6), "v j{j}");
+                    assert!(acc.abs() <= limits.acc[j] * (1.0 + 1e-6), "a j{j}: {acc}");
+                    assert!(
+                        jerk.abs() <= limits.jerk[j] * (1.0 + 1e-6) + 1e-3,
+                        "jerk j{j}: {jerk}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn braking_comes_to_rest_and_holds() {
         let mut g = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
@@ -342,18 +403,14 @@ mod tests {
             g.track(&[2.0; 6], &[0.0; 6], &[0.0; 6]).unwrap();
         }
         assert!(g.state().velocity[0] > 0.5);
-        for kind in [BrakeKind::Synchronised, BrakeKind::Fastest] {
-            let mut h = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
-            h.restore(*g.state());
-            let mut steps = 0;
-            while h.brake(kind).unwrap() == StepStatus::Working {
-                steps += 1;
-                assert!(steps < 10_000);
-            }
-            assert!(h.state().is_at_rest());
-            let p = h.state().position;
-            assert_eq!(h.brake(kind).unwrap(), StepStatus::Reached);
-            assert_eq!(h.state().position, p);
+        let mut steps = 0;
+        while g.brake().unwrap() == StepStatus::Working {
+            steps += 1;
+            assert!(steps < 10_000);
         }
+        assert!(g.state().is_at_rest());
+        let p = g.state().position;
+        assert_eq!(g.brake().unwrap(), StepStatus::Reached);
+        assert_eq!(g.state().position, p);
     }
 }
