@@ -380,6 +380,7 @@ mod tests {
                 assert!(stream.len() < 5_000);
             }
             for w in stream.windows(4) {
+                #[allow(clippy::needless_range_loop)]
                 for j in 0..NUM_JOINTS {
                     let dt = 0.001;
                     let v = |a: usize, b: usize| (w[b][j] - w[a][j]) / dt;
