@@ -210,6 +210,22 @@ pub struct IpcCounters {
 }
 
 type CommandServer = Server<ipc::Service, CommandRequest, (), CommandReply, ()>;
+
+/// A request taken from `<p>/command`, still to be answered. It refers to
+/// shared memory the client can still write: copy the payload before you
+/// validate it.
+#[derive(Debug)]
+pub struct PendingCommand {
+    active:
+        iceoryx2::active_request::ActiveRequest<ipc::Service, CommandRequest, (), CommandReply, ()>,
+}
+
+impl PendingCommand {
+    /// The request, in place in shared memory.
+    pub fn payload(&self) -> &CommandRequest {
+        self.active.payload()
+    }
+}
 type CommandService =
     request_response::PortFactory<ipc::Service, CommandRequest, (), CommandReply, ()>;
 
@@ -351,36 +367,50 @@ impl DaemonPorts {
     ) -> usize {
         let mut handled = 0;
         while handled < max {
-            let active = match self.server.receive() {
-                Ok(Some(active)) => active,
-                Ok(None) => break,
-                Err(e) => {
-                    self.counters.receive_errors += 1;
-                    self.counters.last_fault = Some(IpcFault::Receive(e));
-                    break;
-                }
+            let Some(active) = self.receive_command() else {
+                break;
             };
             let reply = handle(active.payload());
+            self.reply(active, &reply);
             handled += 1;
-            let fault = match active.loan_uninit() {
-                Ok(response) => response
-                    .write_payload(reply)
-                    .send()
-                    .err()
-                    .map(IpcFault::Send),
-                Err(e) => Some(IpcFault::Loan(e)),
-            };
-            if let Some(fault) = fault {
-                self.counters.send_errors += 1;
-                self.counters.last_fault = Some(fault);
-            }
-            // `active` drops here: the client sees the request as complete.
-        }
-        self.counters.commands += handled as u64;
-        if handled > 0 {
-            self.notify(WAKE_REPLY);
         }
         handled
+    }
+
+    /// Takes one pending request, if any. Reply to it with
+    /// [`DaemonPorts::reply`]; dropping it unanswered tells the client the
+    /// request completed without a response. Non-blocking.
+    pub fn receive_command(&mut self) -> Option<PendingCommand> {
+        match self.server.receive() {
+            Ok(Some(active)) => Some(PendingCommand { active }),
+            Ok(None) => None,
+            Err(e) => {
+                self.counters.receive_errors += 1;
+                self.counters.last_fault = Some(IpcFault::Receive(e));
+                None
+            }
+        }
+    }
+
+    /// Sends the reply to a request taken with [`DaemonPorts::receive_command`]
+    /// and notifies `<p>/wake` ([`WAKE_REPLY`]) so a waiting client wakes.
+    pub fn reply(&mut self, pending: PendingCommand, reply: &CommandReply) {
+        let fault = match pending.active.loan_uninit() {
+            Ok(response) => response
+                .write_payload(*reply)
+                .send()
+                .err()
+                .map(IpcFault::Send),
+            Err(e) => Some(IpcFault::Loan(e)),
+        };
+        if let Some(fault) = fault {
+            self.counters.send_errors += 1;
+            self.counters.last_fault = Some(fault);
+        }
+        self.counters.commands += 1;
+        // The request drops here: the client sees it as complete.
+        drop(pending);
+        self.notify(WAKE_REPLY);
     }
 
     /// Publishes one state sample. Non-blocking: a subscriber whose buffer is full

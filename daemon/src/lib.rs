@@ -31,6 +31,7 @@
 #![deny(missing_docs)]
 
 pub mod backend;
+pub mod bridge;
 pub mod client;
 pub mod clock;
 pub mod config;

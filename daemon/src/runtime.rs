@@ -1,26 +1,37 @@
-//! The daemon's loop: shared memory, the controller and a clock.
+//! The daemon's threads: the loop, the IPC thread and the log writer.
 //!
-//! One cycle: read the backend → take at most `max_commands_per_cycle`
-//! commands from `<prefix>/command` (each copied out of shared memory before it
-//! is validated, so a client cannot change it under the validator) → run the
-//! controller → publish the state sample and any goal events → wait for the
-//! next deadline. Logging leaves the loop through a bounded channel to a writer
-//! thread; a full channel drops the record and counts it, the loop never waits.
+//! The **loop thread** runs the controller and the clock and nothing else. One
+//! cycle: read the backend → take at most `max_commands_per_cycle` requests
+//! from the [`Bridge`] (copies, made by the IPC thread, of what clients wrote
+//! to `<prefix>/command`) → run the controller → hand the state sample and any
+//! goal events to the bridge → wait for the next deadline. It never touches
+//! iceoryx2 (which allocates per sample and makes a system call per
+//! notification) and never blocks on another thread.
+//!
+//! The **IPC thread** owns the iceoryx2 ports: it copies requests into the
+//! bridge, sends the loop's replies back in order, and publishes state samples
+//! and goal events. It polls the bridge, sleeping [`IPC_POLL`] when there is
+//! nothing to do.
+//!
+//! The **log writer** receives `Copy` records from the loop through a bounded
+//! channel (`try_send`: a full channel drops the record and counts it).
 
+use std::collections::VecDeque;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, TrySendError, channel, sync_channel};
 use std::time::{Duration, Instant};
 
 use mimic_shm_types::{
-    CommandKind, CommandReply, CommandRequest, FaultCode, GoalEvent, Mode, RejectReason,
-    ReplyStatus,
+    CommandKind, CommandReply, FaultCode, GoalEvent, Mode, RejectReason, ReplyStatus,
 };
 
 use crate::backend::{Backend, BackendStartError, SimBackend};
+use crate::bridge::{Bridge, REQUEST_CAPACITY};
 use crate::clock::{Clock, RealtimeClock, VirtualClock};
 use crate::config::{BackendKind, ClockKind, DaemonConfig};
 use crate::controller::Controller;
-use crate::ipc::{DaemonPorts, IpcError, PortConfig};
+use crate::ipc::{DaemonPorts, IpcError, PendingCommand, PortConfig};
 use crate::monitor::Violation;
 
 /// Longest a shutdown waits for the arm to come to rest, in control time.
@@ -29,6 +40,8 @@ const SHUTDOWN_BRAKE_LIMIT_S: f64 = 10.0;
 const DEFAULT_SPIN_US: u64 = 100;
 /// Capacity of the log channel.
 const LOG_CAPACITY: usize = 4096;
+/// How long the IPC thread sleeps when it found nothing to do.
+pub const IPC_POLL: Duration = Duration::from_micros(200);
 
 /// What went wrong starting or running the daemon.
 #[derive(Debug, thiserror::Error)]
@@ -40,6 +53,9 @@ pub enum RuntimeError {
     /// The backend did not start.
     #[error(transparent)]
     Backend(#[from] BackendStartError),
+    /// A thread could not be started or ended abnormally.
+    #[error("the {0} thread could not be started or died")]
+    Thread(&'static str),
 }
 
 /// A record the loop hands to the log writer. `Copy`, no strings.
@@ -71,6 +87,8 @@ pub struct RunReport {
     pub max_lateness_ns: u64,
     /// Log records dropped because the writer fell behind.
     pub logs_dropped: u64,
+    /// State samples dropped because the IPC thread fell behind.
+    pub states_dropped: u64,
 }
 
 fn log_writer(rx: Receiver<LoopLog>) {
@@ -176,21 +194,125 @@ fn apply_realtime(config: &DaemonConfig) {
 /// Runs the daemon until `stop` is set, then brakes the arm to rest and
 /// returns. Blocks the calling thread, which becomes the loop thread.
 pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, RuntimeError> {
-    let mut ports = DaemonPorts::open(&config.prefix, &PortConfig::default())?;
     let backend = match config.backend {
         BackendKind::Sim => SimBackend::new(config.sim),
     };
-    run_with(config, backend, &mut ports, stop)
+    run_with_backend(config, backend, stop)
 }
 
-/// [`run`] over a given backend and ports.
-pub fn run_with<B: Backend>(
+/// The IPC thread: owns the ports, moves payloads between them and the bridge.
+fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>) {
+    let mut ports = match DaemonPorts::open(prefix, &PortConfig::default()) {
+        Ok(ports) => {
+            let _ = ready.send(Ok(()));
+            ports
+        }
+        Err(e) => {
+            let _ = ready.send(Err(e));
+            return;
+        }
+    };
+    let mut pending: VecDeque<PendingCommand> = VecDeque::with_capacity(REQUEST_CAPACITY);
+    loop {
+        let mut worked = false;
+        while bridge.has_room_for_request() {
+            let Some(command) = ports.receive_command() else {
+                break;
+            };
+            // The copy is what the loop validates and acts on.
+            if bridge.queue_request(*command.payload()) {
+                pending.push_back(command);
+            }
+            worked = true;
+        }
+        while let Some(reply) = bridge.take_reply() {
+            if let Some(command) = pending.pop_front() {
+                ports.reply(command, &reply);
+            }
+            worked = true;
+        }
+        for _ in 0..crate::bridge::STATE_CAPACITY {
+            let Some(sample) = bridge.take_state() else {
+                break;
+            };
+            ports.publish_state(&sample);
+            worked = true;
+        }
+        while let Some(event) = bridge.take_event() {
+            ports.publish_event(&event);
+            worked = true;
+        }
+        if !worked {
+            if bridge.is_finished() {
+                break;
+            }
+            std::thread::sleep(IPC_POLL);
+        }
+    }
+    // Requests the loop never took: say so instead of leaving clients waiting.
+    while let Some(command) = pending.pop_front() {
+        let rejection = mimic_shm_types::goal::Rejection::new(RejectReason::ShuttingDown);
+        let reply = CommandReply::rejected(command.payload().request_id, rejection, 0);
+        ports.reply(command, &reply);
+    }
+    let counters = ports.counters();
+    if counters.receive_errors + counters.send_errors + counters.publish_errors > 0 {
+        tracing::warn!(?counters, "shared-memory errors during the run");
+    }
+}
+
+/// [`run`] over a given backend.
+pub fn run_with_backend<B: Backend>(
     config: &DaemonConfig,
     mut backend: B,
-    ports: &mut DaemonPorts,
     stop: &AtomicBool,
 ) -> Result<RunReport, RuntimeError> {
-    let initial = backend.start()?;
+    let bridge = Arc::new(Bridge::default());
+    let (ready_tx, ready_rx) = channel();
+    let ipc = {
+        let bridge = Arc::clone(&bridge);
+        let prefix = config.prefix.clone();
+        std::thread::Builder::new()
+            .name("mimicd-ipc".into())
+            .spawn(move || ipc_thread(&prefix, &bridge, ready_tx))
+            .map_err(|_| RuntimeError::Thread("IPC"))?
+    };
+    match ready_rx.recv() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => {
+            let _ = ipc.join();
+            return Err(e.into());
+        }
+        Err(_) => return Err(RuntimeError::Thread("IPC")),
+    }
+    let result: Result<RunReport, RuntimeError> = backend
+        .start()
+        .map(|initial| run_loop(config, backend, initial, &bridge, stop))
+        .map_err(RuntimeError::from);
+    bridge.finish();
+    ipc.join().map_err(|_| RuntimeError::Thread("IPC"))?;
+    let mut report = result?;
+    report.states_dropped = bridge.dropped().0;
+    tracing::info!(
+        cycles = report.cycles,
+        commands = report.commands,
+        deadline_misses = report.deadline_misses,
+        max_lateness_us = report.max_lateness_ns / 1000,
+        logs_dropped = report.logs_dropped,
+        states_dropped = report.states_dropped,
+        "mimicd stopped, arm at rest"
+    );
+    Ok(report)
+}
+
+/// The loop thread's body.
+fn run_loop<B: Backend>(
+    config: &DaemonConfig,
+    backend: B,
+    initial: crate::backend::Measured,
+    bridge: &Bridge,
+    stop: &AtomicBool,
+) -> RunReport {
     let backend_name = backend.name();
     let mut controller = Controller::new(config, backend, initial);
     let period = Duration::from_secs_f64(config.period_s());
@@ -215,8 +337,6 @@ pub fn run_with<B: Backend>(
         "mimicd running"
     );
 
-    // Preallocated copy of the request being handled (12 kB).
-    let mut request = Box::new(CommandRequest::new(CommandKind::Stop, 0));
     let mut report = RunReport::default();
     let mut last_mode = (Mode::Idle, FaultCode::None);
     let mut shutdown_at: Option<u64> = None;
@@ -226,9 +346,13 @@ pub fn run_with<B: Backend>(
     loop {
         let started = Instant::now();
         controller.begin_cycle();
-        let handled = ports.serve_commands(max_commands, |shared| {
-            *request = *shared;
+        let mut handled = 0;
+        while handled < max_commands {
+            let Some(request) = bridge.take_request() else {
+                break;
+            };
             let reply = controller.handle_command(&request);
+            bridge.send_reply(reply);
             send_log(
                 &tx,
                 LoopLog::Command {
@@ -237,13 +361,13 @@ pub fn run_with<B: Backend>(
                 },
                 &mut report.logs_dropped,
             );
-            reply
-        });
+            handled += 1;
+        }
         report.commands += handled as u64;
         let sample = *controller.end_cycle();
-        ports.publish_state(&sample);
+        bridge.publish_state(sample);
         while let Some(event) = controller.pop_event() {
-            ports.publish_event(&event);
+            bridge.publish_event(event);
             send_log(&tx, LoopLog::Event(event), &mut report.logs_dropped);
         }
         let mode = (controller.mode(), controller.fault());
@@ -283,13 +407,5 @@ pub fn run_with<B: Backend>(
     if let Some(writer) = writer {
         let _ = writer.join();
     }
-    tracing::info!(
-        cycles = report.cycles,
-        commands = report.commands,
-        deadline_misses = report.deadline_misses,
-        max_lateness_us = report.max_lateness_ns / 1000,
-        logs_dropped = report.logs_dropped,
-        "mimicd stopped, arm at rest"
-    );
-    Ok(report)
+    report
 }
