@@ -1,12 +1,15 @@
 //! A counting global allocator proves that the control cycle allocates nothing
 //! after start-up: 10,000 cycles of executing goals, with new goals, stops and
-//! an e-stop/reset accepted along the way.
+//! an e-stop/reset accepted along the way, every command arriving through the
+//! loop's side of the bridge and every state sample and goal event leaving
+//! through it, exactly as the loop thread does it.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use mimic_daemon::backend::{Backend, SimBackend};
+use mimic_daemon::bridge::Bridge;
 use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_shm_types::{CommandKind, CommandRequest, GoalSpace, Mode};
@@ -69,6 +72,7 @@ fn ten_thousand_cycles_of_goals_allocate_nothing() {
     let reset = CommandRequest::new(CommandKind::Reset, 6);
     let mut bad = plane;
     bad.goal.points[3][0] = f64::NAN;
+    let bridge = Bridge::default();
     // Warm up one cycle, then count.
     c.begin_cycle();
     c.end_cycle();
@@ -84,26 +88,38 @@ fn ten_thousand_cycles_of_goals_allocate_nothing() {
         c.begin_cycle();
         // A command every 900 cycles: goals preempt, stop and estop interrupt.
         if cycle % 900 == 0 {
-            let reply = c.handle_command(script[next % script.len()]);
-            accepted += reply.outcome().is_ok() as u32;
+            // The IPC thread's side (not counted in a real daemon, but it
+            // does not allocate either).
+            assert!(bridge.queue_request(*script[next % script.len()]));
             next += 1;
         }
         if c.mode() == Mode::Estopped && c.setpoint().is_at_rest() {
-            c.handle_command(&reset);
+            assert!(bridge.queue_request(reset));
         }
-        c.end_cycle();
-        while c.pop_event().is_some() {}
+        while let Some(request) = bridge.take_request() {
+            let reply = c.handle_command(&request);
+            accepted +=
+                (reply.outcome().is_ok() && request.kind == CommandKind::Move.code()) as u32;
+            bridge.send_reply(reply);
+        }
+        bridge.publish_state(*c.end_cycle());
+        while let Some(event) = c.pop_event() {
+            bridge.publish_event(event);
+        }
+        while bridge.take_reply().is_some() {}
+        while bridge.take_event().is_some() {}
+        if cycle % 64 == 0 {
+            while bridge.take_state().is_some() {}
+        }
         moving_cycles += (c.mode() == Mode::Moving) as u32;
     }
     COUNTING.store(false, Ordering::SeqCst);
 
     let allocations = ALLOCATIONS.load(Ordering::SeqCst);
-    println!(
-        "{accepted} commands accepted, {moving_cycles} cycles moving, {allocations} allocations"
-    );
+    println!("{accepted} moves accepted, {moving_cycles} cycles moving, {allocations} allocations");
     assert!(
-        accepted >= 9,
-        "the script must really run goals ({accepted} accepted)"
+        accepted >= 6,
+        "the script must really run goals ({accepted} moves accepted)"
     );
     assert!(
         moving_cycles > 5_000,
