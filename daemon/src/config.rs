@@ -226,26 +226,11 @@ impl DaemonConfig {
                 "six finite values > 0 rad/s^3",
             ));
         }
-        let range = &self.sim.limits;
-        for j in 0..6 {
-            if !(range.min[j].is_finite()
-                && range.max[j].is_finite()
-                && range.min[j] < range.max[j])
-            {
-                return Err(invalid(
-                    "sim.limits",
-                    (range.min, range.max),
-                    "finite min < max per joint",
-                ));
-            }
-        }
-        if !range.contains(&self.sim.initial_joints) {
-            return Err(invalid(
-                "sim.initial_joints",
-                self.sim.initial_joints,
-                "inside the joint ranges (sim.limits)",
-            ));
-        }
+        self.sim.validate().map_err(|e| ConfigError::Invalid {
+            field: "sim",
+            value: e.to_string(),
+            expected: "a working arm (see the message)",
+        })?;
         if !(self.settle_tolerance_rad > 0.0 && self.settle_tolerance_rad < 0.1) {
             return Err(invalid(
                 "settle_tolerance_rad",
@@ -293,6 +278,20 @@ mod tests {
         c.validate().unwrap();
         let back = DaemonConfig::from_toml(&c.to_toml()).unwrap();
         assert_eq!(back, c);
+    }
+
+    #[test]
+    fn the_sim_section_is_validated() {
+        let e = DaemonConfig::from_toml(
+            "[sim.servo]\nbandwidth_hz = -1.0\ndamping = 1.0\nfollowing_error_limit = 0.25",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bandwidth_hz"), "{e}");
+        let e = DaemonConfig::from_toml("[sim]\ninitial_joints = [0.0, 0.0, 0.0, 0.0, 3.0, 0.0]")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("initial joint 4"), "{e}");
     }
 
     #[test]
