@@ -92,16 +92,23 @@ pub struct MotionGenerator {
     probe_trajectory: Trajectory<NUM_JOINTS>,
     pos_min: Joints,
     pos_max: Joints,
+    dt: f64,
     state: SetpointState,
     /// Microseconds the last Ruckig call took.
     last_calc_us: f64,
 }
 
+/// The generator plans within this fraction of the configured velocity,
+/// acceleration and jerk limits, so that rounding and the sub-cycle
+/// extrapolation in [`MotionGenerator::track`] can never reach the limits the
+/// monitor enforces.
+pub const PLANNING_MARGIN: f64 = 0.999;
+
 fn limits_into(input: &mut InputParameter<NUM_JOINTS>, limits: &LimitSet) {
     for j in 0..NUM_JOINTS {
-        input.max_velocity[j] = limits.vel[j];
-        input.max_acceleration[j] = limits.acc[j];
-        input.max_jerk[j] = limits.jerk[j];
+        input.max_velocity[j] = limits.vel[j] * PLANNING_MARGIN;
+        input.max_acceleration[j] = limits.acc[j] * PLANNING_MARGIN;
+        input.max_jerk[j] = limits.jerk[j] * PLANNING_MARGIN;
     }
 }
 
@@ -138,6 +145,7 @@ impl MotionGenerator {
             probe_trajectory: Trajectory::new(None),
             pos_min: limits.pos_min,
             pos_max: limits.pos_max,
+            dt,
             state: SetpointState::at_rest(q),
             last_calc_us: 0.0,
         };
@@ -206,6 +214,28 @@ impl MotionGenerator {
         }
     }
 
+    /// Trackig never samples past the end of its plan: a target reachable in
+    /// less than one period is sampled at the moment it is reached. The loop
+    /// treats every sample as one period later, so without this the stream
+    /// would be the reference itself, time-warped, and an acceleration step
+    /// in the reference (a waypoint of a C1 path) would become a jerk of
+    /// `Δa / dt`. Continuing the reached state with zero jerk (exactly what
+    /// Ruckig does for a joint whose profile ended early) for the rest of the
+    /// period makes the stream the samples of one continuous, jerk-limited
+    /// trajectory, which is what the limit monitor checks.
+    fn extrapolate_rest_of_cycle(&mut self) {
+        let tau = self.dt - self.track_output.time;
+        if tau <= 0.0 {
+            return;
+        }
+        let s = &mut self.state;
+        for j in 0..NUM_JOINTS {
+            let (v, a) = (s.velocity[j], s.acceleration[j]);
+            s.position[j] += v * tau + 0.5 * a * tau * tau;
+            s.velocity[j] = v + a * tau;
+        }
+    }
+
     /// One tracking step toward the reference state at the next sample time.
     /// The caller guarantees finite inputs.
     pub fn track(
@@ -232,6 +262,7 @@ impl MotionGenerator {
         let status = match result {
             Ok(RuckigResult::Working) | Ok(RuckigResult::Finished) => {
                 Self::store_output(&mut self.state, &self.track_output);
+                self.extrapolate_rest_of_cycle();
                 result
             }
             _ => return Err(GeneratorError),

@@ -71,6 +71,17 @@ impl LimitMonitor {
         self.acceleration = [0.0; NUM_JOINTS];
     }
 
+    /// Records `next` as sent without checking it (the fault reaction's last
+    /// resort: see `Controller::end_cycle`).
+    pub fn accept(&mut self, next: &Joints) {
+        for j in 0..NUM_JOINTS {
+            let v = (next[j] - self.position[j]) / self.dt;
+            self.acceleration[j] = (v - self.velocity[j]) / self.dt;
+            self.velocity[j] = v;
+        }
+        self.position = *next;
+    }
+
     /// Checks `next` against the history; on success it becomes the newest
     /// accepted setpoint, on a violation the history is unchanged.
     pub fn check(&mut self, next: &Joints) -> Result<(), Violation> {

@@ -110,6 +110,15 @@ impl Harness {
         reply
     }
 
+    /// One cycle with a command, without the stream check (for commands that
+    /// are expected to restart the generator).
+    fn cycle_unchecked(&mut self, cmd: &CommandRequest) -> mimic_shm_types::CommandReply {
+        self.c.begin_cycle();
+        let reply = self.c.handle_command(cmd);
+        self.c.end_cycle();
+        reply
+    }
+
     /// Runs until the goal ends; returns the kind of its last event.
     fn run_to_end(&mut self, goal_id: u64, max_cycles: usize) -> GoalEventKind {
         for _ in 0..max_cycles {
@@ -223,6 +232,7 @@ fn thousand_random_goals_keep_every_limit_and_arrive() {
         h.check.worst[0], h.check.worst[1], h.check.worst[2]
     );
     assert!(finished > 500 && preempted > 100 && stopped > 50 && estopped > 20);
+    assert_eq!(h.c.brake_overrides(), 0);
 }
 
 #[test]
@@ -344,4 +354,80 @@ fn dct_plane_goal_decodes_and_arrives_at_its_last_sample() {
         (ee[0] - end_x[19]).abs() < 1e-4 && (ee[1] - end_y[19]).abs() < 1e-4,
         "{ee:?}"
     );
+}
+
+#[test]
+fn a_backend_fault_brakes_latches_and_reset_restarts_from_the_measured_arm() {
+    let mut h = Harness::new();
+    let req = CommandRequest::plane_move(1, 2.0, &[[0.75, 0.2]]).unwrap();
+    h.cycle(Some(&req));
+    for _ in 0..700 {
+        h.cycle(None);
+    }
+    // The simulated drive stops dead (an injected fault): the arm holds still
+    // wherever it is while the setpoint brakes on.
+    h.c.backend_mut().arm_mut().inject_fault();
+    h.c.begin_cycle();
+    let s = *h.c.end_cycle();
+    h.check.push(&s.setpoint, s.cycle);
+    assert_eq!(h.c.mode(), Mode::Faulted);
+    assert_eq!(h.c.fault(), mimic_shm_types::FaultCode::Backend);
+    let mut events = vec![];
+    let mut guard = 0;
+    while !h.c.setpoint().is_at_rest() {
+        h.c.begin_cycle();
+        let s = *h.c.end_cycle();
+        h.check.push(&s.setpoint, s.cycle);
+        while let Some(e) = h.c.pop_event() {
+            events.push(e);
+        }
+        guard += 1;
+        assert!(guard < 20_000);
+    }
+    assert_eq!(h.c.brake_overrides(), 0);
+    let r = h.cycle_unchecked(&req);
+    assert_eq!(r.outcome().unwrap_err().reason, RejectReason::Faulted);
+    let r = h.cycle_unchecked(&CommandRequest::new(CommandKind::Reset, 2));
+    assert!(r.outcome().is_ok(), "{:?}", r.outcome());
+    assert_eq!(h.c.mode(), Mode::Idle);
+    let measured = h.c.sample().joints;
+    assert_eq!(
+        h.c.setpoint().position,
+        measured,
+        "restarted from the measured arm"
+    );
+    h.check.reset(measured);
+    let r = h.cycle(Some(&req)).unwrap();
+    assert_eq!(h.run_to_end(r.goal_id, 20_000), GoalEventKind::Finished);
+}
+
+#[test]
+fn reset_right_after_an_estop_keeps_the_setpoint_when_the_arm_only_lags() {
+    let mut h = Harness::new();
+    h.cycle(Some(
+        &CommandRequest::plane_move(1, 2.0, &[[0.75, 0.2]]).unwrap(),
+    ));
+    for _ in 0..700 {
+        h.cycle(None);
+    }
+    h.cycle(Some(&CommandRequest::new(CommandKind::Estop, 2)));
+    while !h.c.setpoint().is_at_rest() {
+        h.cycle(None);
+    }
+    let held = h.c.setpoint().position;
+    let lag = (0..6)
+        .map(|j| (h.c.sample().joints[j] - held[j]).abs())
+        .fold(0.0, f64::max);
+    assert!(lag > 0.0, "the servo still lags right after the brake");
+    // Harness::cycle would re-seed its check on an accepted reset; use the
+    // raw cycle so that any step of the stream is caught.
+    h.c.begin_cycle();
+    assert!(
+        h.c.handle_command(&CommandRequest::new(CommandKind::Reset, 3))
+            .outcome()
+            .is_ok()
+    );
+    let s = *h.c.end_cycle();
+    h.check.push(&s.setpoint, s.cycle);
+    assert_eq!(s.setpoint, held);
 }
