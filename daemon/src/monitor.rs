@@ -74,8 +74,8 @@ impl LimitMonitor {
     /// Records `next` as sent without checking it (the fault reaction's last
     /// resort: see `Controller::end_cycle`).
     pub fn accept(&mut self, next: &Joints) {
-        for j in 0..NUM_JOINTS {
-            let v = (next[j] - self.position[j]) / self.dt;
+        for (j, &p) in next.iter().enumerate() {
+            let v = (p - self.position[j]) / self.dt;
             self.acceleration[j] = (v - self.velocity[j]) / self.dt;
             self.velocity[j] = v;
         }
