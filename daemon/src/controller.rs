@@ -28,6 +28,15 @@ use crate::generator::{MotionGenerator, SetpointState, StepStatus};
 use crate::monitor::{LimitMonitor, Violation};
 use crate::reference::ReferencePath;
 
+/// A goal is slowed down until its reference needs at most this fraction of
+/// any joint's velocity, acceleration and jerk limit (sampled; the margin
+/// covers peaks between samples).
+pub const FEASIBLE_FRACTION: f64 = 0.8;
+
+/// Most reference samples examined when a goal is accepted (each an IK for
+/// plane goals, about a microsecond).
+pub const FEASIBILITY_SAMPLES: usize = 512;
+
 /// On reset, a measured arm further than this from the held setpoint (any
 /// joint) makes the generator restart from the measured joints; closer, the
 /// setpoint is kept and the servo closes the gap. 1e-4 rad is small enough
@@ -61,8 +70,6 @@ struct ActiveGoal {
     /// Joint reference of the last cycle and its velocity (plane goals).
     ik_prev: Joints,
     ik_prev_vel: Joints,
-    /// Reference velocity of the last cycle (joint goals).
-    ref_prev_vel: Joints,
     phase: Phase,
 }
 
@@ -141,7 +148,6 @@ impl<B: Backend> Controller<B> {
                 t: 0.0,
                 ik_prev: q0,
                 ik_prev_vel: [0.0; NUM_JOINTS],
-                ref_prev_vel: [0.0; NUM_JOINTS],
                 phase: Phase::Tracking,
             },
             goal_active: false,
@@ -361,6 +367,10 @@ impl<B: Backend> Controller<B> {
                 self.check_plane_reach(&current)?
             }
         };
+        let slowdown = self.slowdown_factor(goal.space, &ik_start);
+        if slowdown > 1.0 {
+            self.candidate.stretch(slowdown);
+        }
         if self.goal_active {
             self.abort_goal(AbortReason::Preempted);
         }
@@ -374,7 +384,6 @@ impl<B: Backend> Controller<B> {
         self.goal.t = 0.0;
         self.goal.ik_prev = ik_start;
         self.goal.ik_prev_vel = [0.0; NUM_JOINTS];
-        self.goal.ref_prev_vel = [0.0; NUM_JOINTS];
         self.goal.phase = Phase::Tracking;
         self.goal_active = true;
         self.mode = Mode::Moving;
@@ -387,17 +396,17 @@ impl<B: Backend> Controller<B> {
     /// the current joints. Returns the joints of the start point.
     fn check_plane_reach(&self, current: &Joints) -> Result<Joints, Rejection> {
         let path = &self.candidate;
-        let (p0, _) = path.sample(0.0);
+        let (p0, _, _) = path.sample_spline(0.0);
         let start = self
             .kinematics
             .inverse_nearest(&self.plane.pose(p0[0], p0[1]), current, &self.joint_limits)
             .map_err(|_| Rejection::at(RejectReason::Unreachable, 0))?;
         let n = path.waypoint_count();
-        let step = path.duration() / n as f64;
+        let step = path.step();
         let mut q = start;
         for i in 0..n {
-            for t in [(i as f64 + 0.5) * step, (i + 1) as f64 * step] {
-                let (p, _) = path.sample(t);
+            for u in [(i as f64 + 0.5) * step, (i + 1) as f64 * step] {
+                let (p, _, _) = path.sample_spline(u);
                 q = self
                     .kinematics
                     .inverse_nearest(&self.plane.pose(p[0], p[1]), &q, &self.joint_limits)
@@ -405,6 +414,52 @@ impl<B: Backend> Controller<B> {
             }
         }
         Ok(start)
+    }
+
+    /// How much the candidate reference must be slowed down so that, sampled
+    /// at [`FEASIBILITY_SAMPLES`] points (fewer for short goals), no joint
+    /// needs more than [`FEASIBLE_FRACTION`] of its velocity, acceleration or
+    /// jerk limit; 1 if it is fast enough already. A reference inside the
+    /// limits is followed almost exactly; one beyond them would make the
+    /// tracker lag and leave the path. Joint demands are finite differences of
+    /// the joint reference (through IK for plane goals).
+    fn slowdown_factor(&self, space: GoalSpace, start: &Joints) -> f64 {
+        let path = &self.candidate;
+        let n = (8 * path.waypoint_count()).clamp(64, FEASIBILITY_SAMPLES);
+        let h = path.duration() / n as f64;
+        let (mut q_prev, mut v_prev, mut a_prev) = (*start, [0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
+        let mut factor: f64 = 1.0;
+        for i in 1..=n {
+            let (p, _, _) = path.sample(i as f64 * h);
+            let q = match space {
+                GoalSpace::Joint => p,
+                GoalSpace::Plane => {
+                    match self.kinematics.inverse_nearest(
+                        &self.plane.pose(p[0], p[1]),
+                        &q_prev,
+                        &self.joint_limits,
+                    ) {
+                        Ok(q) => q,
+                        // Reach was checked before; a gap here is caught while moving.
+                        Err(_) => return factor,
+                    }
+                }
+            };
+            for j in 0..NUM_JOINTS {
+                let v = (q[j] - q_prev[j]) / h;
+                let a = (v - v_prev[j]) / h;
+                let jerk = (a - a_prev[j]) / h;
+                let l = &self.limits;
+                factor = factor
+                    .max(v.abs() / (FEASIBLE_FRACTION * l.vel[j]))
+                    .max((a.abs() / (FEASIBLE_FRACTION * l.acc[j])).sqrt())
+                    .max((jerk.abs() / (FEASIBLE_FRACTION * l.jerk[j])).cbrt());
+                v_prev[j] = v;
+                a_prev[j] = a;
+            }
+            q_prev = q;
+        }
+        factor
     }
 
     fn abort_goal(&mut self, reason: AbortReason) {
@@ -512,16 +567,9 @@ impl<B: Backend> Controller<B> {
             return Ok(StepStatus::Reached);
         }
         let t = self.goal.t + self.dt;
-        let (p, v) = self.goal.path.sample(t);
+        let (p, v, a) = self.goal.path.sample(t);
         let (q, qd, qdd) = match self.goal.space {
-            GoalSpace::Joint => {
-                let mut a = [0.0; NUM_JOINTS];
-                for j in 0..NUM_JOINTS {
-                    a[j] = (v[j] - self.goal.ref_prev_vel[j]) / self.dt;
-                }
-                self.goal.ref_prev_vel = v;
-                (p, v, a)
-            }
+            GoalSpace::Joint => (p, v, a),
             GoalSpace::Plane => {
                 let pose = self.plane.pose(p[0], p[1]);
                 let q = match self.kinematics.inverse_nearest(

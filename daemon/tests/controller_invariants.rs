@@ -151,6 +151,7 @@ fn thousand_random_goals_keep_every_limit_and_arrive() {
     let mut h = Harness::new();
     let home = h.c.setpoint().position;
     let (mut finished, mut preempted, mut stopped, mut estopped) = (0, 0, 0, 0);
+    let mut unreachable = 0;
     for i in 0..1000u64 {
         let duration = rng.random_range(0.05..1.5);
         let n = rng.random_range(1..6);
@@ -171,11 +172,16 @@ fn thousand_random_goals_keep_every_limit_and_arrive() {
             CommandRequest::plane_move(i, duration, &wps).unwrap()
         };
         let reply = h.cycle(Some(&req)).unwrap();
-        assert!(
-            reply.outcome().is_ok(),
-            "goal {i} rejected: {:?}",
-            reply.outcome()
-        );
+        match reply.outcome() {
+            Ok(()) => {}
+            // Random points near the edge of the reach: the spline between
+            // them may leave it, which the daemon must refuse up front.
+            Err(r) if !joint && r.reason == RejectReason::Unreachable => {
+                unreachable += 1;
+                continue;
+            }
+            Err(r) => panic!("goal {i} rejected: {r:?}"),
+        }
         let goal_id = reply.goal_id;
         let roll: f64 = rng.random();
         if roll < 0.6 {
@@ -228,10 +234,14 @@ fn thousand_random_goals_keep_every_limit_and_arrive() {
         }
     }
     println!(
-        "finished {finished}, preempted {preempted}, stopped {stopped}, estopped {estopped}; worst ratio v {:.3} a {:.3} j {:.3}",
+        "finished {finished}, preempted {preempted}, stopped {stopped}, estopped {estopped}, unreachable {unreachable}; worst ratio v {:.3} a {:.3} j {:.3}",
         h.check.worst[0], h.check.worst[1], h.check.worst[2]
     );
     assert!(finished > 500 && preempted > 100 && stopped > 50 && estopped > 20);
+    assert!(
+        unreachable < 30,
+        "{unreachable} random plane goals refused as unreachable"
+    );
     assert_eq!(h.c.brake_overrides(), 0);
 }
 

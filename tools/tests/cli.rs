@@ -1,0 +1,513 @@
+//! End-to-end tests of the `mimic` CLI against real `mimicd` processes
+//! (`--backend sim --clock virtual`, one unique prefix per test).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use mimic_daemon::client::Client;
+use serde_json::Value;
+
+/// Longest any single CLI invocation may take before the test calls it a hang.
+const HANG: Duration = Duration::from_secs(30);
+
+fn mimic_bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_mimic"))
+}
+
+/// `mimicd` next to `mimic` (same target dir and profile), built on first use
+/// if it is not there yet.
+fn mimicd_bin() -> &'static Path {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        let mimic = mimic_bin();
+        let dir = mimic.parent().expect("the mimic binary has a directory");
+        let path = dir.join("mimicd");
+        if !path.is_file() {
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let mut build = Command::new(cargo);
+            build.args(["build", "-p", "mimic-daemon", "--bin", "mimicd"]);
+            if dir.file_name().is_some_and(|n| n == "release") {
+                build.arg("--release");
+            }
+            let status = build
+                .status()
+                .expect("could not run cargo to build mimicd");
+            assert!(
+                status.success() && path.is_file(),
+                "mimicd is needed at {} and `cargo build -p mimic-daemon --bin mimicd` failed ({status}); build it first",
+                path.display()
+            );
+        }
+        path
+    })
+}
+
+/// A unique prefix for this test process.
+fn unique_prefix(tag: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "clitest-{tag}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// A running `mimicd` child: SIGTERM on drop, SIGKILL if it does not exit.
+struct Daemon {
+    child: Child,
+    prefix: String,
+}
+
+impl Daemon {
+    fn start(tag: &str) -> Daemon {
+        // This process connects too (to see when the daemon is up): keep iceoryx2 quiet.
+        iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+        let prefix = unique_prefix(tag);
+        let child = Command::new(mimicd_bin())
+            .args([
+                "--backend",
+                "sim",
+                "--clock",
+                "virtual",
+                "--log-level",
+                "error",
+            ])
+            .args(["--prefix", &prefix])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("spawning mimicd");
+        let mut daemon = Daemon { child, prefix };
+        let start = Instant::now();
+        loop {
+            if Client::connect(&daemon.prefix).is_ok() {
+                return daemon;
+            }
+            if let Some(status) = daemon.child.try_wait().unwrap() {
+                panic!("mimicd exited early: {status}");
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "mimicd did not serve {} within 10 s",
+                daemon.prefix
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// `mimic --prefix <P> <args>`, run to completion.
+    fn mimic(&self, args: &[&str]) -> Run {
+        let mut full = vec!["--prefix", self.prefix.as_str()];
+        full.extend_from_slice(args);
+        mimic(&full)
+    }
+
+    /// `mimic --prefix <P> <args>`, left running.
+    fn spawn(&self, args: &[&str]) -> Child {
+        Command::new(mimic_bin())
+            .args(["--prefix", &self.prefix])
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawning mimic")
+    }
+
+    fn status(&self) -> Value {
+        let r = self.mimic(&["status", "--json"]);
+        assert_eq!(r.code(), 0, "status failed: {}", r.stderr);
+        r.json()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
+            // SAFETY: signalling our own, not yet reaped child.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+        }
+        if wait_timeout(&mut self.child, Duration::from_secs(5)).is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn wait_timeout(child: &mut Child, timeout: Duration) -> Option<ExitStatus> {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Some(status);
+        }
+        if start.elapsed() >= timeout {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// What a finished invocation printed.
+#[derive(Debug)]
+struct Run {
+    status: ExitStatus,
+    stdout: String,
+    stderr: String,
+    took: Duration,
+}
+
+impl Run {
+    fn code(&self) -> i32 {
+        self.status.code().unwrap_or(-1)
+    }
+
+    fn json(&self) -> Value {
+        serde_json::from_str(&self.stdout)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {:?}", self.stdout))
+    }
+}
+
+fn reader(mut pipe: impl Read + Send + 'static) -> JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = pipe.read_to_string(&mut s);
+        s
+    })
+}
+
+/// Waits for a spawned `mimic` with a hang guard.
+fn finish(mut child: Child) -> Run {
+    let start = Instant::now();
+    let out = child.stdout.take().map(reader);
+    let err = child.stderr.take().map(reader);
+    let Some(status) = wait_timeout(&mut child, HANG) else {
+        let _ = child.kill();
+        let _ = child.wait();
+        panic!("mimic hung for {HANG:?}");
+    };
+    Run {
+        status,
+        stdout: out.map(|t| t.join().unwrap()).unwrap_or_default(),
+        stderr: err.map(|t| t.join().unwrap()).unwrap_or_default(),
+        took: start.elapsed(),
+    }
+}
+
+/// `mimic <args>`, run to completion.
+fn mimic(args: &[&str]) -> Run {
+    let child = Command::new(mimic_bin())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawning mimic");
+    finish(child)
+}
+
+fn floats(v: &Value, n: usize) -> Vec<f64> {
+    let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    assert_eq!(a.len(), n, "{v}");
+    a.iter()
+        .map(|x| x.as_f64().unwrap_or_else(|| panic!("not a number: {x}")))
+        .collect()
+}
+
+#[test]
+fn status_json_has_every_contract_key_with_its_type() {
+    let d = Daemon::start("status");
+    let s = d.status();
+    assert_eq!(s["mode"], "idle");
+    assert_eq!(s["backend"], "sim");
+    assert!(s["cycle"].is_u64());
+    assert!(s["time_s"].is_f64());
+    assert!(s["deadline_misses"].is_u64());
+    assert!(s["compute_ns"].is_u64());
+    assert!((s["period_s"].as_f64().unwrap() - 0.001).abs() < 1e-12);
+    assert!(s["goal_id"].is_null(), "no goal yet: {}", s["goal_id"]);
+    assert!(s["fault"].is_null());
+    assert!(s["fault_joint"].is_null());
+    floats(&s["joints"], 6);
+    floats(&s["setpoint"], 6);
+    let ee = floats(&s["ee"], 3);
+    assert!((ee[0] - 0.65).abs() < 1e-6 && ee[1].abs() < 1e-6 && (ee[2] - 0.25).abs() < 1e-6);
+    for key in ["vel", "acc", "jerk", "pos_min", "pos_max"] {
+        floats(&s["limits"][key], 6);
+    }
+    assert!(floats(&s["limits"]["vel"], 6).iter().all(|v| *v > 0.0));
+
+    let text = d.mimic(&["status"]);
+    assert_eq!(text.code(), 0, "{}", text.stderr);
+    assert!(text.stdout.contains("idle") && text.stdout.contains("joints (deg)"));
+}
+
+#[test]
+fn move_wait_finishes_on_the_target() {
+    let d = Daemon::start("move");
+    let r = d.mimic(&["move", "--xy", "0.7,0.1", "--wait", "--json"]);
+    assert_eq!(r.code(), 0, "{} {}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["result"], "finished");
+    assert!(v["reason"].is_null());
+    assert!(v["goal_id"].is_u64());
+    assert!(v["cycle"].is_u64());
+    floats(&v["final_joints"], 6);
+    let ee = floats(&v["final_ee"], 3);
+    assert!(
+        (ee[0] - 0.7).hypot(ee[1] - 0.1) < 1e-4,
+        "ended at {ee:?}, not (0.7, 0.1)"
+    );
+
+    // --via points come first, --xy is the final point.
+    let r = d.mimic(&[
+        "move",
+        "--via",
+        "0.6,-0.1",
+        "--via",
+        "0.75,0",
+        "--xy",
+        "0.65,0.05",
+        "--duration",
+        "1.5",
+        "--wait",
+        "--json",
+    ]);
+    assert_eq!(r.code(), 0, "{} {}", r.stdout, r.stderr);
+    let ee = floats(&r.json()["final_ee"], 3);
+    assert!((ee[0] - 0.65).hypot(ee[1] - 0.05) < 1e-4, "{ee:?}");
+    assert!(d.status()["goal_id"].is_u64());
+}
+
+#[test]
+fn bad_moves_are_rejected_with_exit_2_and_a_reason() {
+    let d = Daemon::start("reject");
+    let r = d.mimic(&["move", "--xy", "2.0,0", "--wait", "--json"]);
+    assert_eq!(r.code(), 2, "{} {}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["result"], "rejected");
+    assert_eq!(v["reason"], "unreachable");
+    assert!(v["reason_text"].as_str().unwrap().contains("reach"));
+    assert!(v["goal_id"].is_null());
+    floats(&v["final_ee"], 3);
+
+    // Caught by the request builder before it is sent: reported the same way.
+    let r = d.mimic(&["move", "--xy", "nan,0", "--json"]);
+    assert_eq!(r.code(), 2, "{} {}", r.stdout, r.stderr);
+    assert_eq!(r.json()["reason"], "non_finite");
+    let r = d.mimic(&["move", "--joints", "0,0,0,0,9,0", "--json"]);
+    assert_eq!(r.code(), 2, "{} {}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["reason"], "joint_limit");
+    assert_eq!(v["index"], 0);
+
+    let r = d.mimic(&["move", "--xy", "2.0,0"]);
+    assert_eq!(r.code(), 2);
+    assert!(r.stdout.contains("unreachable"), "{}", r.stdout);
+}
+
+#[test]
+fn an_unknown_prefix_fails_fast_with_exit_1() {
+    let prefix = format!("nobody-{}", std::process::id());
+    for args in [
+        vec!["--prefix", &prefix, "status"],
+        vec!["--prefix", &prefix, "watch", "--json"],
+        vec!["--prefix", &prefix, "move", "--xy", "0.7,0", "--wait"],
+        vec!["--prefix", &prefix, "stop"],
+    ] {
+        let r = mimic(&args);
+        assert_eq!(r.code(), 1, "{args:?}: {}", r.stderr);
+        assert!(
+            r.took < Duration::from_secs(5),
+            "{args:?} took {:?}",
+            r.took
+        );
+        assert!(r.stderr.contains("no mimicd"), "{args:?}: {}", r.stderr);
+        assert_eq!(r.stderr.trim_end().lines().count(), 1, "{}", r.stderr);
+        assert!(r.stdout.is_empty());
+    }
+}
+
+#[test]
+fn usage_errors_exit_1_because_2_means_rejected() {
+    for args in [
+        vec!["move", "--xy", "1"],
+        vec!["move"],
+        vec!["bogus"],
+        vec!["move", "--xy", "0.7,0", "--joints", "0,0,0,0,0,0"],
+    ] {
+        let r = mimic(&args);
+        assert_eq!(r.code(), 1, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains("error"), "{}", r.stderr);
+    }
+    assert_eq!(mimic(&["--help"]).code(), 0);
+}
+
+#[test]
+fn watch_prints_samples_in_cycle_order_and_ends_quietly_on_a_closed_pipe() {
+    let d = Daemon::start("watch");
+    let r = d.mimic(&["watch", "--json", "--count", "5"]);
+    assert_eq!(r.code(), 0, "{}", r.stderr);
+    let lines: Vec<Value> = r
+        .stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let samples: Vec<&Value> = lines.iter().filter(|v| v.get("gap").is_none()).collect();
+    assert_eq!(samples.len(), 5, "{}", r.stdout);
+    let cycles: Vec<u64> = samples
+        .iter()
+        .map(|v| v["cycle"].as_u64().unwrap())
+        .collect();
+    assert!(cycles.windows(2).all(|w| w[1] > w[0]), "{cycles:?}");
+    for s in &samples {
+        assert!(s["time_s"].is_f64());
+        assert_eq!(s["mode"], "idle");
+        floats(&s["joints"], 6);
+        floats(&s["setpoint"], 6);
+        floats(&s["ee"], 3);
+    }
+
+    // `mimic watch | head -1`: the reader goes away, watch ends with exit 0.
+    let mut child = d.spawn(&["watch"]);
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut first = String::new();
+    stdout.read_line(&mut first).unwrap();
+    assert!(first.starts_with("cycle"), "{first}");
+    drop(stdout);
+    let r = finish(child);
+    assert_eq!(r.code(), 0, "{}", r.stderr);
+    assert!(r.stderr.is_empty(), "{}", r.stderr);
+
+    let help = mimic(&["watch", "--help"]);
+    assert!(help.stdout.contains("samples missed") && help.stdout.contains("\"gap\""));
+}
+
+#[test]
+fn estop_rejects_moves_until_reset() {
+    let d = Daemon::start("estop");
+    let r = d.mimic(&["estop", "--json"]);
+    assert_eq!(r.code(), 0, "{}", r.stderr);
+    assert_eq!(r.json()["result"], "accepted");
+    assert_eq!(d.status()["mode"], "estopped");
+
+    let r = d.mimic(&["move", "--xy", "0.7,0.1", "--wait", "--json"]);
+    assert_eq!(r.code(), 2, "{}", r.stdout);
+    assert_eq!(r.json()["reason"], "estopped");
+
+    // The arm was at rest, so reset is accepted once the brake is done.
+    let start = Instant::now();
+    loop {
+        let r = d.mimic(&["reset", "--json"]);
+        if r.code() == 0 {
+            break;
+        }
+        assert_eq!(r.json()["reason"], "still_braking", "{}", r.stdout);
+        assert!(start.elapsed() < Duration::from_secs(10));
+    }
+    assert_eq!(d.status()["mode"], "idle");
+    let r = d.mimic(&[
+        "move",
+        "--xy",
+        "0.7,0.1",
+        "--duration",
+        "0.5",
+        "--wait",
+        "--json",
+    ]);
+    assert_eq!(r.code(), 0, "{} {}", r.stdout, r.stderr);
+    assert_eq!(r.json()["result"], "finished");
+}
+
+/// Polls `status` until `pred` holds.
+fn wait_status(d: &Daemon, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
+    let start = Instant::now();
+    loop {
+        let s = d.status();
+        if pred(&s) {
+            return s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "status never showed {what}: {s}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn stop_aborts_a_move_that_another_process_waits_for() {
+    let d = Daemon::start("stop");
+    // A very slow move, waited for by another process.
+    let waiter = d.spawn(&[
+        "move",
+        "--xy",
+        "0.7,0.1",
+        "--duration",
+        "3600",
+        "--wait",
+        "--json",
+    ]);
+    wait_status(&d, "the move", |s| s["mode"] == "moving");
+    let r = d.mimic(&["stop"]);
+    assert_eq!(r.code(), 0, "{}", r.stderr);
+    assert!(r.stdout.contains("stop accepted"), "{}", r.stdout);
+    let r = finish(waiter);
+    assert_eq!(r.code(), 3, "{} {}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["result"], "aborted");
+    assert_eq!(v["reason"], "stopped");
+    floats(&v["final_ee"], 3);
+    wait_status(&d, "idle", |s| s["mode"] == "idle");
+
+    // Without --wait: accepted at once; then stopped.
+    let r = d.mimic(&["move", "--xy", "0.6,-0.1", "--duration", "3600", "--json"]);
+    assert_eq!(r.code(), 0, "{} {}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["result"], "accepted");
+    let goal = v["goal_id"].as_u64().unwrap();
+    assert_eq!(d.status()["goal_id"].as_u64(), Some(goal));
+    let r = d.mimic(&["stop", "--json"]);
+    assert_eq!(r.code(), 0, "{}", r.stderr);
+    assert_eq!(r.json()["result"], "accepted");
+    wait_status(&d, "idle", |s| s["mode"] == "idle");
+}
+
+#[test]
+fn demo_draws_the_star_with_a_child_daemon_and_in_process() {
+    mimicd_bin();
+    let r = mimic(&["demo"]);
+    assert_eq!(r.code(), 0, "{}\n{}", r.stdout, r.stderr);
+    for needle in [
+        "five-pointed star",
+        "mimicd child process",
+        "100 waypoints",
+        "control cycles",
+        "gripper path",
+        "off the outline",
+        "final position",
+        "peak joint speed",
+        "stopped cleanly",
+    ] {
+        assert!(r.stdout.contains(needle), "no '{needle}' in:\n{}", r.stdout);
+    }
+
+    let r = mimic(&["demo", "--in-process", "--json"]);
+    assert_eq!(r.code(), 0, "{}\n{}", r.stdout, r.stderr);
+    let v = r.json();
+    assert_eq!(v["daemon"], "in-process");
+    assert_eq!(v["figure"]["waypoints"], 100);
+    assert_eq!(v["star"]["result"], "finished");
+    assert!(v["star"]["cycles"].as_u64().unwrap() >= 8000);
+    assert!(v["final_error_m"].as_f64().unwrap() < 1e-4);
+    let fraction = v["peak_joint_speed"]["fraction_of_limit"].as_f64().unwrap();
+    assert!(fraction > 0.0 && fraction <= 1.0, "{fraction}");
+    assert!(v["path_length_m"].as_f64().unwrap() > 1.0);
+}
