@@ -348,7 +348,7 @@ impl<B: Backend> Controller<B> {
         }
         let n = goal.write_waypoints(&mut self.waypoints);
         let current = self.generator.state().position;
-        let ik_start = match goal.space {
+        match goal.space {
             GoalSpace::Joint => {
                 for (i, w) in self.waypoints[..n].iter().enumerate() {
                     if !self.joint_limits.contains(w) {
@@ -357,17 +357,15 @@ impl<B: Backend> Controller<B> {
                 }
                 self.candidate
                     .load(&current, &self.waypoints[..n], goal.duration_s);
-                current
             }
             GoalSpace::Plane => {
                 let flange = self.kinematics.forward(&current).translation;
                 let start = [flange[0], flange[1], 0.0, 0.0, 0.0, 0.0];
                 self.candidate
                     .load(&start, &self.waypoints[..n], goal.duration_s);
-                self.check_plane_reach(&current)?
             }
-        };
-        let slowdown = self.slowdown_factor(goal.space, &ik_start);
+        }
+        let (ik_start, slowdown) = self.examine_candidate(goal.space, &current)?;
         if slowdown > 1.0 {
             self.candidate.stretch(slowdown);
         }
@@ -391,65 +389,54 @@ impl<B: Backend> Controller<B> {
         Ok(id)
     }
 
-    /// Checks that the candidate plane path is reachable at its start, at every
-    /// waypoint and half-way between waypoints, following the IK branch from
-    /// the current joints. Returns the joints of the start point.
-    fn check_plane_reach(&self, current: &Joints) -> Result<Joints, Rejection> {
+    /// Examines the candidate reference in one pass over at most
+    /// [`FEASIBILITY_SAMPLES`] points (at least two per waypoint segment,
+    /// denser for short goals), following the IK branch from the current
+    /// joints for plane goals: every sample, the start and the last waypoint
+    /// must be reachable (else `Unreachable` at the waypoint of that segment),
+    /// and the returned factor says how much the reference must be slowed down
+    /// so that no joint needs more than [`FEASIBLE_FRACTION`] of its velocity,
+    /// acceleration or jerk limit (1 if it is fast enough). A reference inside
+    /// the limits is followed almost exactly; one beyond them would make the
+    /// tracker lag and leave the path. Also returns the joints of the start.
+    fn examine_candidate(
+        &self,
+        space: GoalSpace,
+        current: &Joints,
+    ) -> Result<(Joints, f64), Rejection> {
         let path = &self.candidate;
-        let (p0, _, _) = path.sample_spline(0.0);
-        let start = self
-            .kinematics
-            .inverse_nearest(&self.plane.pose(p0[0], p0[1]), current, &self.joint_limits)
-            .map_err(|_| Rejection::at(RejectReason::Unreachable, 0))?;
-        let n = path.waypoint_count();
-        let step = path.step();
-        let mut q = start;
-        for i in 0..n {
-            for u in [(i as f64 + 0.5) * step, (i + 1) as f64 * step] {
-                let (p, _, _) = path.sample_spline(u);
-                q = self
-                    .kinematics
-                    .inverse_nearest(&self.plane.pose(p[0], p[1]), &q, &self.joint_limits)
-                    .map_err(|_| Rejection::at(RejectReason::Unreachable, i))?;
+        let waypoints = path.waypoint_count();
+        let ik = |p: &Joints, near: &Joints| {
+            self.kinematics
+                .inverse_nearest(&self.plane.pose(p[0], p[1]), near, &self.joint_limits)
+        };
+        let start = match space {
+            GoalSpace::Joint => *current,
+            GoalSpace::Plane => {
+                let unreachable = |i: usize| Rejection::at(RejectReason::Unreachable, i);
+                ik(&path.sample(0.0).0, current).map_err(|_| unreachable(0))?
             }
-        }
-        Ok(start)
-    }
-
-    /// How much the candidate reference must be slowed down so that, sampled
-    /// at [`FEASIBILITY_SAMPLES`] points (fewer for short goals), no joint
-    /// needs more than [`FEASIBLE_FRACTION`] of its velocity, acceleration or
-    /// jerk limit; 1 if it is fast enough already. A reference inside the
-    /// limits is followed almost exactly; one beyond them would make the
-    /// tracker lag and leave the path. Joint demands are finite differences of
-    /// the joint reference (through IK for plane goals).
-    fn slowdown_factor(&self, space: GoalSpace, start: &Joints) -> f64 {
-        let path = &self.candidate;
-        let n = (8 * path.waypoint_count()).clamp(64, FEASIBILITY_SAMPLES);
+        };
+        let per_segment = (FEASIBILITY_SAMPLES / waypoints).clamp(2, 64);
+        let n = per_segment * waypoints;
         let h = path.duration() / n as f64;
-        let (mut q_prev, mut v_prev, mut a_prev) = (*start, [0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
+        let (mut q_prev, mut v_prev, mut a_prev) = (start, [0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
         let mut factor: f64 = 1.0;
+        let l = &self.limits;
         for i in 1..=n {
-            let (p, _, _) = path.sample(i as f64 * h);
+            let t = i as f64 * h;
+            let (p, _, _) = path.sample(t);
             let q = match space {
                 GoalSpace::Joint => p,
-                GoalSpace::Plane => {
-                    match self.kinematics.inverse_nearest(
-                        &self.plane.pose(p[0], p[1]),
-                        &q_prev,
-                        &self.joint_limits,
-                    ) {
-                        Ok(q) => q,
-                        // Reach was checked before; a gap here is caught while moving.
-                        Err(_) => return factor,
-                    }
-                }
+                GoalSpace::Plane => ik(&p, &q_prev).map_err(|_| {
+                    let segment = (path.spline_time(t) / path.step()) as usize;
+                    Rejection::at(RejectReason::Unreachable, segment.min(waypoints - 1))
+                })?,
             };
             for j in 0..NUM_JOINTS {
                 let v = (q[j] - q_prev[j]) / h;
                 let a = (v - v_prev[j]) / h;
                 let jerk = (a - a_prev[j]) / h;
-                let l = &self.limits;
                 factor = factor
                     .max(v.abs() / (FEASIBLE_FRACTION * l.vel[j]))
                     .max((a.abs() / (FEASIBLE_FRACTION * l.acc[j])).sqrt())
@@ -459,7 +446,9 @@ impl<B: Backend> Controller<B> {
             }
             q_prev = q;
         }
-        factor
+        // The arm rests at the last waypoint: it must be reachable itself (the
+        // last sample is the end of the warped path, i.e. exactly that point).
+        Ok((start, factor))
     }
 
     fn abort_goal(&mut self, reason: AbortReason) {

@@ -132,6 +132,11 @@ impl ReferencePath {
         self.spline_duration + self.blend
     }
 
+    /// Spline time at goal time `t` (waypoint `i` is at `(i + 1) * step`).
+    pub fn spline_time(&self, t: f64) -> f64 {
+        self.warp(t).0
+    }
+
     /// The warp: spline time, its rate and the rate's derivative at time `t`.
     fn warp(&self, t: f64) -> (f64, f64, f64) {
         let (b, total) = (self.blend, self.duration());

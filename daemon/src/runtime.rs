@@ -11,7 +11,9 @@
 //! The **IPC thread** owns the iceoryx2 ports: it copies requests into the
 //! bridge, sends the loop's replies back in order, and publishes state samples
 //! and goal events. It polls the bridge, sleeping [`IPC_POLL`] when there is
-//! nothing to do.
+//! nothing to do while clients are sending commands and [`IPC_IDLE_POLL`]
+//! otherwise (a first command waits up to 1 ms longer; an idle daemon costs
+//! little CPU).
 //!
 //! The **log writer** receives `Copy` records from the loop through a bounded
 //! channel (`try_send`: a full channel drops the record and counts it).
@@ -40,8 +42,13 @@ const SHUTDOWN_BRAKE_LIMIT_S: f64 = 10.0;
 const DEFAULT_SPIN_US: u64 = 100;
 /// Capacity of the log channel.
 const LOG_CAPACITY: usize = 4096;
-/// How long the IPC thread sleeps when it found nothing to do.
+/// How long the IPC thread sleeps when it found nothing to do, while
+/// commands are coming in (within [`IPC_ACTIVE_WINDOW`] of the last one).
 pub const IPC_POLL: Duration = Duration::from_micros(200);
+/// How long it sleeps when no command came in for a while.
+pub const IPC_IDLE_POLL: Duration = Duration::from_millis(1);
+/// How long after a command the IPC thread keeps polling fast.
+pub const IPC_ACTIVE_WINDOW: Duration = Duration::from_millis(100);
 
 /// What went wrong starting or running the daemon.
 #[derive(Debug, thiserror::Error)]
@@ -144,6 +151,17 @@ fn send_log(tx: &SyncSender<LoopLog>, record: LoopLog, dropped: &mut u64) {
 /// Applies the realtime settings that the system permits; logs the rest.
 fn apply_realtime(config: &DaemonConfig) {
     let rt = &config.realtime;
+    // Linux delays timer wake-ups by up to the thread's timer slack (default
+    // 50 µs), which eats the spin before each deadline; 1 ns makes the sleep
+    // end where asked (measured in BENCHMARKS.md).
+    // SAFETY: PR_SET_TIMERSLACK takes one integer argument and touches no memory.
+    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
+    if rc != 0 {
+        tracing::warn!(
+            "cannot lower the timer slack ({}); deadlines may be met less tightly",
+            std::io::Error::last_os_error()
+        );
+    }
     if rt.lock_memory {
         // SAFETY: mlockall has no memory-safety preconditions.
         let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
@@ -213,6 +231,7 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
         }
     };
     let mut pending: VecDeque<PendingCommand> = VecDeque::with_capacity(REQUEST_CAPACITY);
+    let mut last_command = Instant::now();
     loop {
         let mut worked = false;
         while bridge.has_room_for_request() {
@@ -224,12 +243,14 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
                 pending.push_back(command);
             }
             worked = true;
+            last_command = Instant::now();
         }
         while let Some(reply) = bridge.take_reply() {
             if let Some(command) = pending.pop_front() {
                 ports.reply(command, &reply);
             }
             worked = true;
+            last_command = Instant::now();
         }
         for _ in 0..crate::bridge::STATE_CAPACITY {
             let Some(sample) = bridge.take_state() else {
@@ -246,7 +267,10 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
             if bridge.is_finished() {
                 break;
             }
-            std::thread::sleep(IPC_POLL);
+            // Poll fast while clients are talking (a reply waits at most one
+            // poll), slowly otherwise: state samples may wait up to 1 ms.
+            let busy = last_command.elapsed() < IPC_ACTIVE_WINDOW || !pending.is_empty();
+            std::thread::sleep(if busy { IPC_POLL } else { IPC_IDLE_POLL });
         }
     }
     // Requests the loop never took: say so instead of leaving clients waiting.
