@@ -194,10 +194,37 @@ impl MotionGenerator {
         }
     }
 
+    /// A cheap, conservative test that makes the Ruckig probe unnecessary:
+    /// per joint, an upper bound on the braking distance (bring the
+    /// acceleration to `-A` at jerk `J`, gaining at most `a²/2J` of speed on
+    /// the way, then brake at `A`, then release) is less than half the room
+    /// left before the range end the joint moves toward.
+    fn clearly_stoppable(&self, state: &SetpointState) -> bool {
+        let lim_a = &self.probe_input.max_acceleration;
+        let lim_j = &self.probe_input.max_jerk;
+        (0..NUM_JOINTS).all(|j| {
+            let (p, v, a) = (state.position[j], state.velocity[j], state.acceleration[j]);
+            let (amax, jmax) = (lim_a[j], lim_j[j]);
+            // Mirror so that the joint moves (or accelerates) toward +.
+            let (v, a, room) = if v > 0.0 || (v == 0.0 && a >= 0.0) {
+                (v, a, self.pos_max[j] - p)
+            } else {
+                (-v, -a, p - self.pos_min[j])
+            };
+            let v_peak = v + a.max(0.0).powi(2) / (2.0 * jmax);
+            let ramp = (a.max(-amax) + amax) / jmax + amax / jmax;
+            let bound = v_peak * ramp + v_peak * v_peak / (2.0 * amax);
+            2.0 * bound < room
+        })
+    }
+
     /// True when the fastest stop from `state` stays inside the joint ranges.
     /// Every state the tracker commits must pass this, so that braking (which
     /// follows exactly this profile) can never leave a range.
     fn can_stop_within_range(&mut self, state: &SetpointState) -> bool {
+        if self.clearly_stoppable(state) {
+            return true;
+        }
         Self::load_current(&mut self.probe_input, state);
         match self
             .probe
@@ -426,6 +453,49 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_cheap_stop_test_never_contradicts_the_probe() {
+        // Seeded states all over the range: whenever the cheap bound says
+        // "clearly stoppable", the exact Ruckig probe must agree.
+        let mut g = MotionGenerator::new(0.001, &limits(), [0.0; 6]);
+        let mut seed = 0x1234_5678_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut cheap, mut total) = (0, 0);
+        for _ in 0..20_000 {
+            let state = SetpointState {
+                position: core::array::from_fn(|_| 2.9 * next()),
+                velocity: core::array::from_fn(|_| next()),
+                acceleration: core::array::from_fn(|_| 4.0 * next()),
+            };
+            total += 1;
+            if g.clearly_stoppable(&state) {
+                cheap += 1;
+                g.probe_input
+                    .current_position
+                    .copy_from_slice(&state.position);
+                MotionGenerator::load_current(&mut g.probe_input, &state);
+                let r = g
+                    .probe
+                    .calculate(&g.probe_input, &mut g.probe_trajectory)
+                    .unwrap();
+                assert_eq!(r, RuckigResult::Working);
+                let e = g.probe_trajectory.get_position_extrema();
+                for j in 0..6 {
+                    assert!(e[j].min >= -3.0 && e[j].max <= 3.0, "{state:?}");
+                }
+            }
+        }
+        assert!(
+            cheap > total / 10,
+            "the cheap test should decide often ({cheap} of {total})"
+        );
     }
 
     #[test]

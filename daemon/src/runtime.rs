@@ -386,6 +386,11 @@ fn run_loop<B: Backend>(
                 &mut report.logs_dropped,
             );
             handled += 1;
+            if request.kind == CommandKind::Move.code() {
+                // Accepting a goal examines it (up to 512 IK, about 0.6 ms):
+                // one per cycle keeps the cycle bounded; the rest wait a cycle.
+                break;
+            }
         }
         report.commands += handled as u64;
         let sample = *controller.end_cycle();
