@@ -60,6 +60,10 @@ pub struct GoalEvent {
     pub ee: [f64; 3],
 }
 
+// Layout is part of the contract: no padding, 8-byte alignment.
+const _: () = assert!(core::mem::size_of::<GoalEvent>() == 120);
+const _: () = assert!(core::mem::align_of::<GoalEvent>() == 8);
+
 impl GoalEvent {
     /// The kind, or `None` for an unknown code.
     pub fn kind(&self) -> Option<GoalEventKind> {

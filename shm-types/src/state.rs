@@ -106,6 +106,12 @@ pub struct StateSample {
     pub reserved: u32,
 }
 
+// Layout is part of the contract (C, C++ and Python clients mirror it): no
+// padding, 8-byte alignment.
+const _: () = assert!(core::mem::size_of::<LimitSet>() == 5 * 8 * NUM_JOINTS);
+const _: () = assert!(core::mem::size_of::<StateSample>() == 576);
+const _: () = assert!(core::mem::align_of::<StateSample>() == 8);
+
 impl StateSample {
     /// A sample with every value zero, mode idle, no fault.
     pub const fn zeroed() -> Self {
