@@ -21,7 +21,7 @@ Exit codes:
 #[derive(Debug, Parser)]
 #[command(name = "mimic", version, after_help = EXIT_CODES)]
 pub struct Cli {
-    /// Service-name prefix of the daemon [default: mimic; demo: demo-<pid>].
+    /// Service-name prefix of the daemon [default: mimic; demo: demo-PID].
     #[arg(long, global = true, value_name = "P")]
     pub prefix: Option<String>,
     /// What to do.
@@ -103,7 +103,7 @@ pub enum Command {
     /// Start a simulated daemon, draw a five-pointed star with the gripper, report.
     ///
     /// Starts its own `mimicd --backend sim --clock virtual` on a fresh prefix
-    /// (demo-<pid> unless --prefix is given): the `mimicd` binary next to this
+    /// (demo-PID unless --prefix is given): the `mimicd` binary next to this
     /// executable if there is one (or --daemon-bin), otherwise the same control
     /// loop in-process. Then it moves the gripper to the star's first tip,
     /// traces the star through the state stream, prints what the arm did and
