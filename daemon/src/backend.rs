@@ -5,7 +5,7 @@
 //! [`Backend::write`] run once per control cycle and must be short,
 //! allocation-free and non-blocking; [`Backend::stop`] runs once at the end.
 
-use mimic_shm_types::{FaultCode, Joints};
+use mimic_shm_types::{BackendCode, FaultCode, Joints};
 use mimic_sim::{SimArm, SimConfig, SimFault};
 
 /// What a backend measured at the start of a cycle.
@@ -53,8 +53,12 @@ pub enum BackendStartError {
 
 /// An arm the daemon can drive.
 pub trait Backend {
-    /// Short name for logs and status (`sim`, `udp`).
-    fn name(&self) -> &'static str;
+    /// What kind of backend this is (published in every state sample).
+    fn kind(&self) -> BackendCode;
+    /// Short name for logs (`sim`, `udp`).
+    fn name(&self) -> &'static str {
+        self.kind().name()
+    }
     /// Brings the backend up and returns the arm's initial state.
     fn start(&mut self) -> Result<Measured, BackendStartError>;
     /// Reads the measured state at the start of a cycle.
@@ -104,8 +108,8 @@ impl SimBackend {
 }
 
 impl Backend for SimBackend {
-    fn name(&self) -> &'static str {
-        "sim"
+    fn kind(&self) -> BackendCode {
+        BackendCode::Sim
     }
 
     fn start(&mut self) -> Result<Measured, BackendStartError> {

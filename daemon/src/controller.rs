@@ -122,6 +122,7 @@ impl<B: Backend> Controller<B> {
         let q0 = initial.joints;
         let mut sample = StateSample::zeroed();
         sample.period_s = dt;
+        sample.backend = backend.kind().code();
         sample.limits = limits;
         Controller {
             backend,

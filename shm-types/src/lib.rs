@@ -38,7 +38,7 @@ pub mod state;
 pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
-pub use state::{FaultCode, LimitSet, Mode, StateSample};
+pub use state::{BackendCode, FaultCode, LimitSet, Mode, StateSample};
 
 /// Magic number at the start of every payload: ASCII `MIMC`, little-endian.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"MIMC");

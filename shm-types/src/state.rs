@@ -47,6 +47,18 @@ wire_enum! {
     }
 }
 
+wire_enum! {
+    /// Which backend the daemon drives.
+    BackendCode {
+        /// Not known to this contract version.
+        Unknown = 0 => "unknown",
+        /// The simulated RX90 (`mimic-sim`).
+        Sim = 1 => "sim",
+        /// A hardware driver over UDP.
+        Udp = 2 => "udp",
+    }
+}
+
 /// Per-joint limits as configured in the daemon.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -102,8 +114,8 @@ pub struct StateSample {
     pub compute_ns: u64,
     /// Joint index the fault refers to, `u32::MAX` if none.
     pub fault_joint: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// [`BackendCode`] of the backend the daemon drives.
+    pub backend: u32,
 }
 
 // Layout is part of the contract (C, C++ and Python clients mirror it): no
@@ -140,7 +152,7 @@ impl StateSample {
             deadline_misses: 0,
             compute_ns: 0,
             fault_joint: u32::MAX,
-            reserved: 0,
+            backend: BackendCode::Unknown.code(),
         }
     }
 
@@ -152,5 +164,10 @@ impl StateSample {
     /// The fault, or `None` for a code this contract does not know.
     pub fn fault(&self) -> Option<FaultCode> {
         FaultCode::from_code(self.fault)
+    }
+
+    /// The backend, or `None` for a code this contract does not know.
+    pub fn backend(&self) -> Option<BackendCode> {
+        BackendCode::from_code(self.backend)
     }
 }

@@ -7,8 +7,13 @@
 use mimic_shm_types::{FaultCode, GoalEvent, Joints, StateSample};
 use serde_json::{Value, json};
 
-/// The backend behind every daemon this CLI can reach (the only one mimicd has).
-pub const BACKEND: &str = "sim";
+/// The backend's wire name, or `unknown(<code>)`.
+pub fn backend_name(s: &StateSample) -> String {
+    match s.backend() {
+        Some(b) => b.name().to_owned(),
+        None => format!("unknown({})", s.backend),
+    }
+}
 
 /// The mode's wire name, or `unknown(<code>)`.
 pub fn mode_name(s: &StateSample) -> String {
@@ -42,7 +47,7 @@ pub fn status(prefix: &str, s: &StateSample) -> Value {
     let l = &s.limits;
     json!({
         "prefix": prefix,
-        "backend": BACKEND,
+        "backend": backend_name(s),
         "mode": mode_name(s),
         "cycle": s.cycle,
         "time_s": s.time_s,

@@ -46,7 +46,7 @@ pub fn text(prefix: &str, s: &StateSample) -> Vec<String> {
         format!(
             "mimicd on prefix '{prefix}': {} (backend {})",
             json::mode_name(s),
-            json::BACKEND
+            json::backend_name(s)
         ),
         format!(
             "  cycle            {} (t = {:.3} s, period {:.3} ms)",
