@@ -33,6 +33,11 @@ use crate::reference::ReferencePath;
 /// covers peaks between samples).
 pub const FEASIBLE_FRACTION: f64 = 0.8;
 
+/// The setpoint is the reference itself while that keeps every
+/// finite-difference velocity, acceleration and jerk within this fraction of
+/// its limit.
+pub const FOLLOW_FRACTION: f64 = 0.99;
+
 /// Most reference samples examined when a goal is accepted (each an IK for
 /// plane goals, about a microsecond).
 pub const FEASIBILITY_SAMPLES: usize = 512;
@@ -67,9 +72,12 @@ struct ActiveGoal {
     path: ReferencePath,
     /// Reference time of the last sample, seconds since the goal started.
     t: f64,
-    /// Joint reference of the last cycle and its velocity (plane goals).
-    ik_prev: Joints,
-    ik_prev_vel: Joints,
+    /// Plane goals: the joint reference (IK) one period before this cycle's
+    /// target time, and at it (computed one cycle ahead), so that the target's
+    /// velocity and acceleration are central differences consistent with its
+    /// position.
+    ik_before: Joints,
+    ik_at: Joints,
     phase: Phase,
 }
 
@@ -147,8 +155,8 @@ impl<B: Backend> Controller<B> {
                 space: GoalSpace::Joint,
                 path: ReferencePath::default(),
                 t: 0.0,
-                ik_prev: q0,
-                ik_prev_vel: [0.0; NUM_JOINTS],
+                ik_before: q0,
+                ik_at: q0,
                 phase: Phase::Tracking,
             },
             goal_active: false,
@@ -370,6 +378,15 @@ impl<B: Backend> Controller<B> {
         if slowdown > 1.0 {
             self.candidate.stretch(slowdown);
         }
+        let ik_first = match goal.space {
+            GoalSpace::Joint => ik_start,
+            GoalSpace::Plane => {
+                let (p, _, _) = self.candidate.sample(self.dt);
+                self.kinematics
+                    .inverse_nearest(&self.plane.pose(p[0], p[1]), &ik_start, &self.joint_limits)
+                    .map_err(|_| Rejection::at(RejectReason::Unreachable, 0))?
+            }
+        };
         if self.goal_active {
             self.abort_goal(AbortReason::Preempted);
         }
@@ -381,8 +398,8 @@ impl<B: Backend> Controller<B> {
         self.goal.request_id = request_id;
         self.goal.space = goal.space;
         self.goal.t = 0.0;
-        self.goal.ik_prev = ik_start;
-        self.goal.ik_prev_vel = [0.0; NUM_JOINTS];
+        self.goal.ik_before = ik_start;
+        self.goal.ik_at = ik_first;
         self.goal.phase = Phase::Tracking;
         self.goal_active = true;
         self.mode = Mode::Moving;
@@ -561,36 +578,58 @@ impl<B: Backend> Controller<B> {
         let (q, qd, qdd) = match self.goal.space {
             GoalSpace::Joint => (p, v, a),
             GoalSpace::Plane => {
-                let pose = self.plane.pose(p[0], p[1]);
-                let q = match self.kinematics.inverse_nearest(
+                // One period ahead of the target time.
+                let (ahead, _, _) = self.goal.path.sample(t + self.dt);
+                let pose = self.plane.pose(ahead[0], ahead[1]);
+                let q_ahead = match self.kinematics.inverse_nearest(
                     &pose,
-                    &self.goal.ik_prev,
+                    &self.goal.ik_at,
                     &self.joint_limits,
                 ) {
                     Ok(q) => q,
                     Err(_) => return Ok(self.abort_unreachable()),
                 };
+                let (before, q) = (self.goal.ik_before, self.goal.ik_at);
                 let mut qd = [0.0; NUM_JOINTS];
                 let mut qdd = [0.0; NUM_JOINTS];
                 for j in 0..NUM_JOINTS {
-                    qd[j] = (q[j] - self.goal.ik_prev[j]) / self.dt;
-                    qdd[j] = (qd[j] - self.goal.ik_prev_vel[j]) / self.dt;
-                    let step = (q[j] - self.goal.ik_prev[j]).abs();
+                    let step = (q_ahead[j] - q[j]).abs();
                     if step > BRANCH_JUMP_RAD.max(4.0 * self.limits.vel[j] * self.dt) {
                         return Ok(self.abort_unreachable());
                     }
+                    qd[j] = (q_ahead[j] - before[j]) / (2.0 * self.dt);
+                    qdd[j] = (q_ahead[j] - 2.0 * q[j] + before[j]) / (self.dt * self.dt);
                 }
                 if t >= self.goal.path.duration() {
                     qd = [0.0; NUM_JOINTS];
                     qdd = [0.0; NUM_JOINTS];
                 }
-                self.goal.ik_prev = q;
-                self.goal.ik_prev_vel = qd;
+                self.goal.ik_before = q;
+                self.goal.ik_at = q_ahead;
                 (q, qd, qdd)
             }
         };
         self.goal.t = t;
-        let status = self.generator.track(&q, &qd, &qdd)?;
+        // Where the reference is feasible from the committed setpoints, the
+        // setpoint is the reference itself; elsewhere (a goal starting from
+        // motion, a stretch the limits cannot follow) Ruckig tracks it.
+        let followed = if self.monitor.fits(&q, FOLLOW_FRACTION) {
+            // The committed velocity and acceleration are the ones the stream
+            // itself implies, so that a plan started from them later joins
+            // without a step; at the very end the reference is at rest.
+            let (mut v, mut a) = self.monitor.continuation(&q);
+            let settled = v.iter().all(|x| x.abs() <= 1e-9) && a.iter().all(|x| x.abs() <= 1e-6);
+            if t >= self.goal.path.duration() && settled {
+                (v, a) = ([0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
+            }
+            self.generator.follow(&q, &v, &a)
+        } else {
+            None
+        };
+        let status = match followed {
+            Some(status) => status,
+            None => self.generator.track(&q, &qd, &qdd)?,
+        };
         if status == StepStatus::Reached && t >= self.goal.path.duration() {
             self.goal.phase = Phase::Settling(0);
         }

@@ -87,6 +87,9 @@ pub struct MotionGenerator {
     brake_input: InputParameter<NUM_JOINTS>,
     brake_output: OutputParameter<NUM_JOINTS>,
     braking: bool,
+    /// The tracker's fallback plan predates the current state (after braking
+    /// or following the reference directly).
+    tracker_stale: bool,
     probe: Ruckig<NUM_JOINTS, IgnoreErrorHandler>,
     probe_input: InputParameter<NUM_JOINTS>,
     probe_trajectory: Trajectory<NUM_JOINTS>,
@@ -140,6 +143,7 @@ impl MotionGenerator {
             brake_input,
             brake_output: OutputParameter::new(None),
             braking: false,
+            tracker_stale: false,
             probe: Ruckig::new(None, dt),
             probe_input,
             probe_trajectory: Trajectory::new(None),
@@ -263,6 +267,35 @@ impl MotionGenerator {
         }
     }
 
+    /// Commits the reference state itself, when the caller has checked that
+    /// its finite differences keep the limits (the reference is feasible from
+    /// here: Ruckig would only add lag). Refuses, changing nothing, if the
+    /// fastest stop from it would leave a joint range. `Reached` when it is at
+    /// rest.
+    pub fn follow(
+        &mut self,
+        position: &Joints,
+        velocity: &Joints,
+        acceleration: &Joints,
+    ) -> Option<StepStatus> {
+        let candidate = SetpointState {
+            position: *position,
+            velocity: *velocity,
+            acceleration: *acceleration,
+        };
+        if !self.can_stop_within_range(&candidate) {
+            return None;
+        }
+        self.state = candidate;
+        self.braking = false;
+        self.tracker_stale = true;
+        Some(if candidate.is_at_rest() {
+            StepStatus::Reached
+        } else {
+            StepStatus::Working
+        })
+    }
+
     /// One tracking step toward the reference state at the next sample time.
     /// The caller guarantees finite inputs.
     pub fn track(
@@ -271,8 +304,8 @@ impl MotionGenerator {
         velocity: &Joints,
         acceleration: &Joints,
     ) -> Result<StepStatus, GeneratorError> {
-        if core::mem::take(&mut self.braking) {
-            // The tracker's fallback plan predates the braking: forget it.
+        if core::mem::take(&mut self.braking) | core::mem::take(&mut self.tracker_stale) {
+            // The tracker's fallback plan predates the current state: forget it.
             self.tracker.reset();
         }
         Self::load_current(&mut self.track_input, &self.state);

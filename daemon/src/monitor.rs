@@ -71,6 +71,44 @@ impl LimitMonitor {
         self.acceleration = [0.0; NUM_JOINTS];
     }
 
+    /// Whether `next` would keep every finite-difference velocity,
+    /// acceleration and jerk within `fraction` of its limit (and the position
+    /// inside the range). Changes nothing.
+    pub fn fits(&self, next: &Joints, fraction: f64) -> bool {
+        let l = &self.limits;
+        (0..NUM_JOINTS).all(|j| {
+            let p = next[j];
+            let v = (p - self.position[j]) / self.dt;
+            let a = (v - self.velocity[j]) / self.dt;
+            let jerk = (a - self.acceleration[j]) / self.dt;
+            p.is_finite()
+                && p >= l.pos_min[j]
+                && p <= l.pos_max[j]
+                && v.abs() <= fraction * l.vel[j]
+                && a.abs() <= fraction * l.acc[j]
+                && jerk.abs() <= fraction * l.jerk[j]
+        })
+    }
+
+    /// Velocity and acceleration at `next` of the cubic through `next` and
+    /// the last three setpoints: the state from which a Ruckig plan continues
+    /// the stream without a step in its finite differences. (For samples of
+    /// a cubic, the backward differences are `v - a·dt/2 + j·dt²/6`, `a - j·dt`
+    /// and `j`; this inverts them.)
+    pub fn continuation(&self, next: &Joints) -> (Joints, Joints) {
+        let dt = self.dt;
+        let mut v = [0.0; NUM_JOINTS];
+        let mut a = [0.0; NUM_JOINTS];
+        for j in 0..NUM_JOINTS {
+            let vf = (next[j] - self.position[j]) / dt;
+            let af = (vf - self.velocity[j]) / dt;
+            let jf = (af - self.acceleration[j]) / dt;
+            a[j] = af + jf * dt;
+            v[j] = vf + af * dt / 2.0 + jf * dt * dt / 3.0;
+        }
+        (v, a)
+    }
+
     /// Records `next` as sent without checking it (the fault reaction's last
     /// resort: see `Controller::end_cycle`).
     pub fn accept(&mut self, next: &Joints) {

@@ -29,10 +29,10 @@ const CHILD_ENV: &str = "MIMIC_TEST_CHILD";
 /// Longest a child process lives if nobody kills it.
 const CHILD_LIFETIME: Duration = Duration::from_secs(60);
 /// Control time of the long moves that get interrupted: long enough that a
-/// slow test thread still finds them running (virtual time runs ~40x faster
-/// than wall time). Not 18-28 s: slower plane goals on this path hit a
-/// jerk-limit fault (see `regressions.rs`).
-const LONG_MOVE_S: f64 = 12.0;
+/// slow test thread still finds them running. Virtual time runs 100-600x
+/// faster than wall time while the setpoint follows a feasible reference, so
+/// a 12 s move could end before the test's command arrived (seen once).
+const LONG_MOVE_S: f64 = 48.0;
 
 /// A long back-and-forth plane path: `duration` seconds of control time.
 fn long_move(request_id: u64, duration: f64) -> CommandRequest {
@@ -75,7 +75,7 @@ fn wait_into_goal(
     )
     .unwrap();
     assert!(
-        is_mode(&s, Mode::Moving) && max_setpoint_speed(&s) > 0.05,
+        is_mode(&s, Mode::Moving) && max_setpoint_speed(&s) > 0.005,
         "not under way {seconds} s into the goal: mode {:?}, speed {}",
         s.mode(),
         max_setpoint_speed(&s)

@@ -92,17 +92,18 @@ fn stop_mid_motion_ends_at_rest_within_limits() {
     let start = first_state(&mut client);
     audit.observe(&start);
 
-    // 12 s back and forth: long enough in control time to be stopped mid-way
-    // even by a slow test thread (virtual time runs ~40x faster than wall time).
+    // 48 s back and forth: long enough in control time to be stopped mid-way
+    // even by a slow test thread (virtual time runs 100-600x faster than wall
+    // time).
     let path = [[0.75, 0.15], [0.55, -0.15], [0.75, 0.15], [0.65, 0.0]];
-    let duration = 12.0;
+    let duration = 48.0;
     let id = client.next_request_id();
     let req = CommandRequest::plane_move(id, duration, &path).unwrap();
     let reply = send_ok(&mut client, &req).unwrap();
     let goal = reply.goal_id;
     let period = start.period_s;
 
-    // Wait until the arm is well into the path (4.5 s of 12, between the first two waypoints), auditing every
+    // Wait until the arm is well into the path (4.5 s of 48, on the way to the second waypoint), auditing every
     // sample on the way.
     let mid = reply.cycle + (4.5 / period) as u64;
     let moving = wait_state(
