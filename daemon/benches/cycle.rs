@@ -138,6 +138,14 @@ impl Cycler {
         assert!(reply.outcome().is_ok(), "goal rejected: {reply:?}");
         self.c.end_cycle();
         while self.c.pop_event().is_some() {}
+        // The reference blends in from rest: its first few samples may not
+        // move the setpoint at all (below floating-point resolution).
+        for _ in 0..1000 {
+            if self.tracking() {
+                break;
+            }
+            self.cycle();
+        }
         assert!(self.tracking(), "goal did not start moving");
     }
 
