@@ -230,13 +230,9 @@ impl<B: Backend> Controller<B> {
         self.events.dropped()
     }
 
-    /// True when no goal runs and the setpoint is at rest.
-    pub fn is_at_rest(&self) -> bool {
-        !self.goal_active && self.generator.state().is_at_rest()
-    }
-
-    /// True when the loop has something to do beyond holding still (a clock
-    /// may pace idle cycles slowly when this is false).
+    /// True while a goal runs or the setpoint still moves: the loop has
+    /// something to do beyond holding still (a clock may pace idle cycles
+    /// slowly when this is false; shutdown waits for it to become false).
     pub fn is_busy(&self) -> bool {
         self.goal_active || !self.generator.state().is_at_rest()
     }
@@ -285,7 +281,7 @@ impl<B: Backend> Controller<B> {
         let request_id = request.request_id;
         let result = match request.validate() {
             Err(rejection) => Err(rejection),
-            Ok(Command::Move(goal)) => self.start_goal(request_id, &goal).map(|id| (id, ())),
+            Ok(Command::Move(goal)) => self.start_goal(request_id, &goal),
             Ok(Command::Stop) => {
                 if self.goal_active {
                     self.abort_goal(AbortReason::Stopped);
@@ -293,7 +289,7 @@ impl<B: Backend> Controller<B> {
                 if self.mode == Mode::Moving {
                     self.mode = Mode::Stopping;
                 }
-                Ok((0, ()))
+                Ok(0)
             }
             Ok(Command::Estop) => {
                 if self.goal_active {
@@ -302,12 +298,12 @@ impl<B: Backend> Controller<B> {
                 if self.mode != Mode::Faulted {
                     self.mode = Mode::Estopped;
                 }
-                Ok((0, ()))
+                Ok(0)
             }
-            Ok(Command::Reset) => self.reset().map(|()| (0, ())),
+            Ok(Command::Reset) => self.reset().map(|()| 0),
         };
         match result {
-            Ok((goal_id, ())) => CommandReply::accepted(request_id, goal_id, self.cycle),
+            Ok(goal_id) => CommandReply::accepted(request_id, goal_id, self.cycle),
             Err(rejection) => CommandReply::rejected(request_id, rejection, self.cycle),
         }
     }

@@ -97,8 +97,6 @@ pub struct MotionGenerator {
     pos_max: Joints,
     dt: f64,
     state: SetpointState,
-    /// Microseconds the last Ruckig call took.
-    last_calc_us: f64,
 }
 
 /// The generator plans within this fraction of the configured velocity,
@@ -151,7 +149,6 @@ impl MotionGenerator {
             pos_max: limits.pos_max,
             dt,
             state: SetpointState::at_rest(q),
-            last_calc_us: 0.0,
         };
         g.reset_to(q);
         g
@@ -175,11 +172,6 @@ impl MotionGenerator {
         self.state = state;
         self.tracker.reset();
         self.braking = false;
-    }
-
-    /// Microseconds the last Ruckig calculation took.
-    pub fn last_calculation_us(&self) -> f64 {
-        self.last_calc_us
     }
 
     fn load_current(input: &mut InputParameter<NUM_JOINTS>, s: &SetpointState) {
@@ -317,7 +309,6 @@ impl MotionGenerator {
         let result = self
             .tracker
             .update(&self.target, &self.track_input, &mut self.track_output);
-        self.last_calc_us = self.track_output.calculation_duration;
         let previous = self.state;
         let status = match result {
             Ok(RuckigResult::Working) | Ok(RuckigResult::Finished) => {
@@ -371,7 +362,6 @@ impl MotionGenerator {
             self.braking = true;
         }
         let result = self.brake.update(&self.brake_input, &mut self.brake_output);
-        self.last_calc_us = self.brake_output.calculation_duration;
         match result {
             Ok(RuckigResult::Working) => {
                 Self::store_output(&mut self.state, &self.brake_output);

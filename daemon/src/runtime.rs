@@ -96,6 +96,12 @@ pub struct RunReport {
     pub logs_dropped: u64,
     /// State samples dropped because the IPC thread fell behind.
     pub states_dropped: u64,
+    /// Goal events dropped (the controller's queue or the bridge was full).
+    pub events_dropped: u64,
+    /// Replies lost between the loop and the IPC thread (never expected).
+    pub replies_dropped: u64,
+    /// Fault-reaction brake steps sent although the monitor refused them.
+    pub brake_overrides: u64,
 }
 
 fn log_writer(rx: Receiver<LoopLog>) {
@@ -316,7 +322,18 @@ pub fn run_with_backend<B: Backend>(
     bridge.finish();
     ipc.join().map_err(|_| RuntimeError::Thread("IPC"))?;
     let mut report = result?;
-    report.states_dropped = bridge.dropped().0;
+    let (states, events, replies) = bridge.dropped();
+    report.states_dropped = states;
+    report.events_dropped += events;
+    report.replies_dropped = replies;
+    if report.events_dropped + report.replies_dropped + report.brake_overrides > 0 {
+        tracing::warn!(
+            events_dropped = report.events_dropped,
+            replies_dropped = report.replies_dropped,
+            brake_overrides = report.brake_overrides,
+            "data was lost or a fault brake was sent over the monitor's refusal"
+        );
+    }
     tracing::info!(
         cycles = report.cycles,
         commands = report.commands,
@@ -420,7 +437,7 @@ fn run_loop<B: Backend>(
             shutdown_at = Some(sample.cycle);
         }
         if let Some(at) = shutdown_at
-            && (controller.setpoint().is_at_rest() || sample.cycle - at > brake_limit)
+            && (!controller.is_busy() || sample.cycle - at > brake_limit)
         {
             report.cycles = sample.cycle + 1;
             break;
@@ -431,6 +448,8 @@ fn run_loop<B: Backend>(
     }
 
     report.deadline_misses = controller.sample().deadline_misses;
+    report.events_dropped = controller.events_dropped();
+    report.brake_overrides = controller.brake_overrides();
     controller.backend_mut().stop();
     drop(tx);
     if let Some(writer) = writer {

@@ -110,7 +110,8 @@ pub struct StateSample {
     pub limits: LimitSet,
     /// Deadlines missed since start.
     pub deadline_misses: u64,
-    /// Time the cycle's own work took, nanoseconds.
+    /// Time the previous cycle's own work took, nanoseconds (measured after
+    /// the sample of that cycle was handed over).
     pub compute_ns: u64,
     /// Joint index the fault refers to, `u32::MAX` if none.
     pub fault_joint: u32,

@@ -208,15 +208,7 @@ fn every_bad_input_is_rejected_and_the_daemon_keeps_working() {
     );
 
     assert!(daemon.is_running().unwrap(), "{}", daemon.describe());
-    let id = client.next_request_id();
-    let run = run_goal(&mut client, &plane_request(id), GOAL_TIMEOUT).unwrap();
-    assert_eq!(
-        run.end.kind(),
-        Some(GoalEventKind::Finished),
-        "{:?}",
-        run.end
-    );
-    assert!(daemon.is_running().unwrap(), "{}", daemon.describe());
+    assert_a_move_still_finishes(&mut daemon, &mut client);
 }
 
 /// A small deterministic generator (64-bit LCG, high bits).
@@ -313,8 +305,13 @@ fn random_garbage_gets_a_reply_every_time_and_breaks_nothing() {
     send_ok(&mut client, &reset).unwrap();
     println!("garbage audit: {}", audit.summary());
     assert_eq!(audit.violation_count(), 0, "{}", audit.summary());
+    assert_a_move_still_finishes(&mut daemon, &mut client);
+}
+
+/// After the abuse: a valid move runs to its end and the daemon is alive.
+fn assert_a_move_still_finishes(daemon: &mut Daemon, client: &mut Client) {
     let id = client.next_request_id();
-    let run = run_goal(&mut client, &plane_request(id), GOAL_TIMEOUT).unwrap();
+    let run = run_goal(client, &plane_request(id), GOAL_TIMEOUT).unwrap();
     assert_eq!(
         run.end.kind(),
         Some(GoalEventKind::Finished),
