@@ -301,6 +301,11 @@ impl<B: Backend> Controller<B> {
                 Ok(0)
             }
             Ok(Command::Reset) => self.reset().map(|()| 0),
+            // The scene is not the controller's: the loop's intake handles
+            // these before a command reaches here (`intake.rs`).
+            Ok(Command::AddObstacle(_) | Command::RemoveObstacle(_)) => {
+                Err(Rejection::new(RejectReason::UnknownCommand))
+            }
         };
         match result {
             Ok(goal_id) => CommandReply::accepted(request_id, goal_id, self.cycle),

@@ -1,6 +1,7 @@
 //! Commands a client sends to `mimicd` (request-response) and the replies.
 
 use crate::goal::{GoalForm, GoalSpace, MotionGoal, Rejection, ValidGoal};
+use crate::scene::Obstacle;
 use crate::{Header, MAX_WAYPOINTS, NUM_JOINTS, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -16,6 +17,11 @@ wire_enum! {
         /// Leave `estopped` or `faulted`; the generator restarts from the
         /// measured state.
         Reset = 4 => "reset",
+        /// Add the obstacle in [`CommandRequest::obstacle`] to the scene; the
+        /// reply's `goal_id` is the new obstacle's id.
+        AddObstacle = 5 => "add_obstacle",
+        /// Remove the obstacle whose id is in `obstacle.id`.
+        RemoveObstacle = 6 => "remove_obstacle",
     }
 }
 
@@ -61,6 +67,19 @@ wire_enum! {
         ShuttingDown = 18 => "shutting_down",
         /// Reset while the arm is still braking: wait until it is at rest.
         StillBraking = 19 => "still_braking",
+        /// `at_cycle` names a cycle that has already passed.
+        TooLate = 20 => "too_late",
+        /// Every slot for scheduled commands is taken.
+        ScheduleFull = 21 => "schedule_full",
+        /// Another move is already scheduled at the same cycle.
+        ScheduleConflict = 22 => "schedule_conflict",
+        /// The scene holds `MAX_OBSTACLES` obstacles already.
+        SceneFull = 23 => "scene_full",
+        /// No obstacle has this id.
+        UnknownObstacle = 24 => "unknown_obstacle",
+        /// The command cancelled: an e-stop or shutdown dropped it before the
+        /// cycle it was scheduled at.
+        Cancelled = 25 => "cancelled",
     }
 }
 
@@ -99,13 +118,29 @@ impl RejectReason {
             RejectReason::StillBraking => {
                 "the arm is still braking: send reset again once it is at rest"
             }
+            RejectReason::TooLate => {
+                "at_cycle has already passed: schedule further ahead (see the state's cycle)"
+            }
+            RejectReason::ScheduleFull => {
+                "too many scheduled commands are waiting: wait until some take effect"
+            }
+            RejectReason::ScheduleConflict => {
+                "another move is already scheduled at this cycle: pick another cycle"
+            }
+            RejectReason::SceneFull => {
+                "the scene already holds MAX_OBSTACLES = 32 obstacles: remove one first"
+            }
+            RejectReason::UnknownObstacle => "no obstacle has this id: list the scene first",
+            RejectReason::Cancelled => {
+                "the scheduled command was cancelled by an e-stop or shutdown before its cycle"
+            }
         }
     }
 }
 
 /// A request on `<prefix>/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::CommandRequest.v1")]
+#[type_name("mimic::CommandRequest.v2")]
 #[repr(C)]
 pub struct CommandRequest {
     /// Magic and version.
@@ -116,6 +151,15 @@ pub struct CommandRequest {
     pub reserved: u32,
     /// Chosen by the client, echoed in the reply and in goal events.
     pub request_id: u64,
+    /// The control cycle at which the command shall take effect; 0 for "as soon
+    /// as possible". A later cycle holds the command in the daemon until then
+    /// (the reply comes when it takes effect), so that a script of commands gives
+    /// the same setpoints on every run; a cycle that has passed is rejected
+    /// ([`RejectReason::TooLate`]).
+    pub at_cycle: u64,
+    /// The obstacle, for [`CommandKind::AddObstacle`] (`id` ignored) and
+    /// [`CommandKind::RemoveObstacle`] (only `id` used); zero otherwise.
+    pub obstacle: Obstacle,
     /// The goal, for [`CommandKind::Move`]; ignored otherwise.
     pub goal: MotionGoal,
 }
@@ -131,6 +175,10 @@ pub enum Command<'a> {
     Estop,
     /// Leave estopped or faulted.
     Reset,
+    /// Add this obstacle (its `id` is assigned by the daemon).
+    AddObstacle(Obstacle),
+    /// Remove the obstacle with this id.
+    RemoveObstacle(u64),
 }
 
 impl CommandRequest {
@@ -141,6 +189,8 @@ impl CommandRequest {
             kind: kind.code(),
             reserved: 0,
             request_id,
+            at_cycle: 0,
+            obstacle: Obstacle::NONE,
             goal: MotionGoal::zeroed(),
         }
     }
@@ -217,6 +267,40 @@ impl CommandRequest {
         Ok(req)
     }
 
+    /// An `add_obstacle` request: a vertical cylinder of `radius` and `height`
+    /// standing on the table at (`x`, `y`), metres.
+    pub fn add_obstacle(
+        request_id: u64,
+        x: f64,
+        y: f64,
+        radius: f64,
+        height: f64,
+    ) -> Result<Self, Rejection> {
+        let mut req = Self::new(CommandKind::AddObstacle, request_id);
+        req.obstacle = Obstacle {
+            id: 0,
+            x,
+            y,
+            radius,
+            height,
+        };
+        req.validate()?;
+        Ok(req)
+    }
+
+    /// A `remove_obstacle` request for obstacle `id`.
+    pub fn remove_obstacle(request_id: u64, id: u64) -> Self {
+        let mut req = Self::new(CommandKind::RemoveObstacle, request_id);
+        req.obstacle.id = id;
+        req
+    }
+
+    /// This request, to take effect at control cycle `cycle` (0: at once).
+    pub const fn at(mut self, cycle: u64) -> Self {
+        self.at_cycle = cycle;
+        self
+    }
+
     /// Reads a request from raw bytes (a C client's buffer, a fuzzer's input).
     /// `None` when `bytes` is shorter than the request. Every bit pattern is a
     /// valid `CommandRequest` (it holds only integers and floats and has no
@@ -241,13 +325,16 @@ impl CommandRequest {
             CommandKind::Stop => Command::Stop,
             CommandKind::Estop => Command::Estop,
             CommandKind::Reset => Command::Reset,
+            CommandKind::AddObstacle => Command::AddObstacle(self.obstacle.validate()?),
+            CommandKind::RemoveObstacle => Command::RemoveObstacle(self.obstacle.id),
         })
     }
 }
 
 // Layout is part of the contract: no padding, 8-byte alignment.
-const _: () =
-    assert!(core::mem::size_of::<CommandRequest>() == 24 + 24 + 8 * NUM_JOINTS * MAX_WAYPOINTS);
+const _: () = assert!(
+    core::mem::size_of::<CommandRequest>() == 32 + 40 + 24 + 8 * NUM_JOINTS * MAX_WAYPOINTS
+);
 const _: () = assert!(core::mem::align_of::<CommandRequest>() == 8);
 const _: () = assert!(core::mem::size_of::<CommandReply>() == 48);
 
@@ -263,7 +350,7 @@ wire_enum! {
 
 /// The daemon's reply to a [`CommandRequest`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
-#[type_name("mimic::CommandReply.v1")]
+#[type_name("mimic::CommandReply.v2")]
 #[repr(C)]
 pub struct CommandReply {
     /// Magic and version.
@@ -274,7 +361,8 @@ pub struct CommandReply {
     pub reason: u32,
     /// The request's `request_id`.
     pub request_id: u64,
-    /// Id of the goal a move started (0 for other commands or rejections).
+    /// Id of the goal a move started, or of the obstacle an `add_obstacle`
+    /// created (0 for other commands and for rejections).
     pub goal_id: u64,
     /// Control cycle at which the command took effect (or was rejected).
     pub cycle: u64,

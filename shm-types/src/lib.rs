@@ -28,22 +28,28 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+pub mod camera;
 pub mod command;
 pub mod dct;
 pub mod event;
 pub mod goal;
+pub mod journal;
+pub mod scene;
 pub mod services;
 pub mod state;
 
 pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
+pub use camera::{FrameFormat, FrameHeader, PointStatus};
+pub use journal::{CommandRecord, ConfigSample};
+pub use scene::{MAX_OBSTACLES, Obstacle, SceneSample};
 pub use state::{BackendCode, FaultCode, LimitSet, Mode, StateSample};
 
 /// Magic number at the start of every payload: ASCII `MIMC`, little-endian.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"MIMC");
 /// Version of the wire contract. Bumped on any change of layout or meaning.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Number of joints of the arm.
 pub const NUM_JOINTS: usize = 6;
 /// Largest number of waypoints in one goal (and of samples a DCT goal decodes to).

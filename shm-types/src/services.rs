@@ -12,6 +12,21 @@ pub const STATE: &str = "state";
 pub const GOAL_EVENTS: &str = "goal_events";
 /// Event: notified when a goal event is published, so waiting clients sleep.
 pub const WAKE: &str = "wake";
+/// Publish-subscribe: [`crate::SceneSample`] whenever the scene changes (the
+/// latest is kept for late subscribers).
+pub const SCENE: &str = "scene";
+/// Publish-subscribe: camera frames, a [`crate::FrameHeader`] user header over
+/// a byte slice of pixels. Without overflow: see [`crate::journal`].
+pub const CAMERA: &str = "camera";
+/// Publish-subscribe: [`crate::ConfigSample`], the effective configuration
+/// (kept for late subscribers).
+pub const CONFIG: &str = "config";
+/// Publish-subscribe without overflow: every [`crate::StateSample`].
+pub const JOURNAL_STATE: &str = "journal/state";
+/// Publish-subscribe without overflow: every [`crate::GoalEvent`].
+pub const JOURNAL_EVENTS: &str = "journal/events";
+/// Publish-subscribe without overflow: every [`crate::CommandRecord`].
+pub const JOURNAL_COMMANDS: &str = "journal/commands";
 
 /// Largest prefix length accepted (iceoryx2 service names are bounded).
 pub const MAX_PREFIX_LEN: usize = 128;

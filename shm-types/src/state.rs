@@ -77,7 +77,7 @@ pub struct LimitSet {
 
 /// One control cycle as the daemon saw it.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::StateSample.v1")]
+#[type_name("mimic::StateSample.v2")]
 #[repr(C)]
 pub struct StateSample {
     /// Magic and version.
