@@ -1,0 +1,1 @@
+//! Perception (placeholder until the perception work lands).
