@@ -37,7 +37,8 @@ use iceoryx2::service::port_factory::client::ClientCreateError;
 use iceoryx2::service::port_factory::request_response;
 use mimic_shm_types::services::{self, check_prefix};
 use mimic_shm_types::{
-    CommandReply, CommandRequest, GoalEvent, GoalEventKind, RejectReason, StateSample,
+    CommandReply, CommandRequest, ConfigSample, GoalEvent, GoalEventKind, RejectReason,
+    SceneSample, StateSample,
 };
 
 use crate::ipc::{CLIENT_NODE_NAME, DAEMON_NODE_NAME, WAKE_DAEMON_GONE, node_name, service_name};
@@ -51,7 +52,7 @@ const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 
 type CommandPort =
     iceoryx2::port::client::Client<ipc::Service, CommandRequest, (), CommandReply, ()>;
-type CommandService =
+pub(crate) type CommandService =
     request_response::PortFactory<ipc::Service, CommandRequest, (), CommandReply, ()>;
 
 /// Failures of the client handle.
@@ -135,6 +136,26 @@ pub struct Client {
     missed_states: u64,
     // Declared last: dropped after every port.
     _node: Node<ipc::Service>,
+}
+
+/// A request sent with [`Client::submit`] whose reply has not been collected.
+#[derive(Debug)]
+pub struct Submitted {
+    pending: iceoryx2::pending_response::PendingResponse<
+        ipc::Service,
+        CommandRequest,
+        (),
+        CommandReply,
+        (),
+    >,
+    request_id: u64,
+}
+
+impl Submitted {
+    /// The request's id.
+    pub fn request_id(&self) -> u64 {
+        self.request_id
+    }
 }
 
 /// Process-wide request counter (several clients in one process stay unique).
@@ -302,7 +323,15 @@ impl Client {
         req: &CommandRequest,
         timeout: Duration,
     ) -> Result<CommandReply, ClientError> {
-        let start = Instant::now();
+        let submitted = self.submit(req)?;
+        self.wait_reply(submitted, timeout)
+    }
+
+    /// Sends `req` without waiting for its reply; collect the reply with
+    /// [`Client::wait_reply`]. Several requests may be outstanding at once (up
+    /// to the service's limit of active requests per client, 8), e.g. a script
+    /// of commands scheduled for later cycles with [`CommandRequest::at`].
+    pub fn submit(&mut self, req: &CommandRequest) -> Result<Submitted, ClientError> {
         let pending = match self.command.loan_uninit() {
             Ok(request) => request.write_payload(*req).send(),
             Err(e) => return Err(ClientError::Ipc(format!("loaning a request: {e:?}"))),
@@ -311,23 +340,41 @@ impl Client {
         if pending.number_of_server_connections() == 0 {
             return Err(self.no_daemon());
         }
+        Ok(Submitted {
+            pending,
+            request_id: req.request_id,
+        })
+    }
+
+    /// Waits up to `timeout` for the reply to a request sent with
+    /// [`Client::submit`]. A scheduled command is answered at the cycle it
+    /// takes effect, so the timeout must cover the wait until then.
+    pub fn wait_reply(
+        &mut self,
+        submitted: Submitted,
+        timeout: Duration,
+    ) -> Result<CommandReply, ClientError> {
+        let start = Instant::now();
+        let Submitted {
+            pending,
+            request_id,
+        } = submitted;
         let mut last_check = start;
         loop {
             let received = pending
                 .receive()
                 .map_err(|e| ClientError::Ipc(format!("receiving a reply: {e:?}")))?;
             if let Some(response) = received {
-                return check_reply(req, response.payload());
+                return check_reply(request_id, response.payload());
             }
             if !pending.is_connected() {
                 // The daemon released the request; a reply may have landed just before.
                 if let Ok(Some(response)) = pending.receive() {
-                    return check_reply(req, response.payload());
+                    return check_reply(request_id, response.payload());
                 }
                 return Err(if self.daemon_alive() {
                     ClientError::BadReply(format!(
-                        "the daemon closed request {} without replying",
-                        req.request_id
+                        "the daemon closed request {request_id} without replying"
                     ))
                 } else {
                     self.no_daemon()
@@ -348,6 +395,41 @@ impl Client {
             }
             self.wait_wake((timeout - elapsed).min(LIVENESS_PERIOD));
         }
+    }
+
+    /// The daemon's current scene (obstacles, workspace corners, marker),
+    /// waiting up to `timeout` for it.
+    pub fn scene(&mut self, timeout: Duration) -> Result<SceneSample, ClientError> {
+        let mut latest =
+            crate::streams::Latest::<SceneSample>::open(&self.prefix, services::SCENE)?;
+        let scene = latest.wait(timeout, "the scene", || self.daemon_alive())?;
+        scene
+            .header
+            .check()
+            .map_err(|reason| ClientError::BadMessage {
+                service: services::name(&self.prefix, services::SCENE),
+                reason,
+            })?;
+        Ok(scene)
+    }
+
+    /// The daemon's effective configuration as TOML text, waiting up to
+    /// `timeout` for it.
+    pub fn config_text(&mut self, timeout: Duration) -> Result<String, ClientError> {
+        let mut latest =
+            crate::streams::Latest::<ConfigSample>::open(&self.prefix, services::CONFIG)?;
+        let config = latest.wait(timeout, "the configuration", || self.daemon_alive())?;
+        config
+            .header
+            .check()
+            .map_err(|reason| ClientError::BadMessage {
+                service: services::name(&self.prefix, services::CONFIG),
+                reason,
+            })?;
+        config
+            .text()
+            .map(str::to_owned)
+            .ok_or_else(|| ClientError::BadReply("the configuration text is not UTF-8".into()))
     }
 
     /// The newest state sample, waiting up to `timeout` if none has been
@@ -457,7 +539,7 @@ impl Client {
 
     /// Whether a live daemon still serves the command service (a daemon killed
     /// with `kill -9` is noticed at once: its node is dead).
-    fn daemon_alive(&self) -> bool {
+    pub(crate) fn daemon_alive(&self) -> bool {
         daemon_serves(&self.command_service)
     }
 
@@ -532,7 +614,7 @@ impl Client {
 /// True if the command service has a server and a live node named
 /// [`DAEMON_NODE_NAME`] (a node another user owns counts as live). Reads the
 /// service's node list; cleans nothing, so it never races other cleaners.
-fn daemon_serves(service: &CommandService) -> bool {
+pub(crate) fn daemon_serves(service: &CommandService) -> bool {
     if service.dynamic_config().number_of_servers() == 0 {
         return false;
     }
@@ -556,16 +638,16 @@ fn daemon_serves(service: &CommandService) -> bool {
     alive || listed.is_err()
 }
 
-fn check_reply(req: &CommandRequest, reply: &CommandReply) -> Result<CommandReply, ClientError> {
+fn check_reply(request_id: u64, reply: &CommandReply) -> Result<CommandReply, ClientError> {
     let reply = *reply;
     reply
         .header
         .check()
         .map_err(|reason| ClientError::BadReply(format!("{reason}: {}", reason.describe())))?;
-    if reply.request_id != req.request_id {
+    if reply.request_id != request_id {
         return Err(ClientError::BadReply(format!(
-            "reply to request {} while waiting for request {}",
-            reply.request_id, req.request_id
+            "reply to request {} while waiting for request {request_id}",
+            reply.request_id
         )));
     }
     Ok(reply)

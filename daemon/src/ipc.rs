@@ -1,6 +1,6 @@
 //! The daemon's side of the wire: the iceoryx2 ports `mimicd` owns.
 //!
-//! [`DaemonPorts::open`] creates (or, after a crash, re-opens) the four services of
+//! [`DaemonPorts::open`] creates (or, after a crash, re-opens) the services of
 //! one prefix (see [`mimic_shm_types::services`]):
 //!
 //! | service              | pattern           | daemon port | notes                                     |
@@ -9,6 +9,11 @@
 //! | `<p>/state`          | publish-subscribe | publisher   | overwrite oldest, never blocks the loop   |
 //! | `<p>/goal_events`    | publish-subscribe | publisher   | deep subscriber buffer, overwrite oldest  |
 //! | `<p>/wake`           | event             | notifier    | [`WAKE_GOAL_EVENT`], [`WAKE_REPLY`]       |
+//! | `<p>/scene`          | publish-subscribe | publisher   | history 1: a late subscriber gets the scene |
+//! | `<p>/config`         | publish-subscribe | publisher   | history 1: the effective configuration    |
+//! | `<p>/journal/state`, `/journal/events`, `/journal/commands` | publish-subscribe | publisher | no overflow: see [`JournalPolicy`] |
+//!
+//! The camera's `<p>/camera` is opened by the camera thread ([`CameraPort`]).
 //!
 //! Everything per cycle ([`DaemonPorts::serve_commands`], [`DaemonPorts::publish_state`],
 //! [`DaemonPorts::publish_event`]) is non-blocking, never panics and reports failures
@@ -31,6 +36,7 @@ use iceoryx2::node::{CleanupState, NodeView};
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
@@ -43,7 +49,9 @@ use iceoryx2::service::builder::request_response::{
 use iceoryx2::service::port_factory::request_response;
 use iceoryx2::service::port_factory::server::ServerCreateError;
 use mimic_shm_types::services::{self, check_prefix};
-use mimic_shm_types::{CommandReply, CommandRequest, GoalEvent, StateSample};
+use mimic_shm_types::{
+    CommandRecord, CommandReply, CommandRequest, ConfigSample, GoalEvent, SceneSample, StateSample,
+};
 
 /// Name of the daemon's iceoryx2 node (clients use [`CLIENT_NODE_NAME`]).
 pub const DAEMON_NODE_NAME: &str = "mimicd";
@@ -62,8 +70,67 @@ pub const WAKE_DAEMON_GONE: EventId = EventId::new(3);
 const WAKE_MAX_EVENT_ID: usize = 3;
 /// Borrowed samples per subscriber: a client holds at most one at a time.
 const SUBSCRIBER_BORROWED: usize = 2;
+/// Requests one client may have outstanding at once (scheduled commands wait
+/// in the daemon with their request open).
+pub const MAX_ACTIVE_REQUESTS_PER_CLIENT: usize = 8;
 /// How long a cleanup waits for another process that is cleaning the same dead node.
 const CLEANUP_WAIT: Duration = Duration::from_millis(500);
+
+/// What a journal (or camera) publisher does when a subscriber's buffer is full.
+///
+/// The journal services never overflow: a recorder sees every sample or a gap in
+/// the cycle numbers, never a silently replaced one. Under the virtual clock the
+/// publisher waits for the subscriber (up to `hold`; simulated time is not real
+/// time, so a recorder slows the daemon down rather than losing data); under the
+/// real-time clock it never waits and the slow subscriber loses the sample. A
+/// subscriber that made the publisher wait a whole `hold` (it is stuck or dead)
+/// loses samples without waiting for [`STALL_PENALTY`], then gets another chance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JournalPolicy {
+    /// Longest wait for one subscriber and sample; `None`: never wait.
+    pub hold: Option<Duration>,
+}
+
+/// How long a subscriber that stalled a whole hold is skipped without waiting.
+pub const STALL_PENALTY: Duration = Duration::from_secs(5);
+/// Sleep between delivery retries while holding.
+const HOLD_RETRY_SLEEP: Duration = Duration::from_micros(50);
+
+impl JournalPolicy {
+    /// The policy for the virtual clock: wait up to 2 s.
+    pub const VIRTUAL: JournalPolicy = JournalPolicy {
+        hold: Some(Duration::from_secs(2)),
+    };
+    /// The policy for the real-time clock: never wait.
+    pub const REALTIME: JournalPolicy = JournalPolicy { hold: None };
+
+    /// The iceoryx2 back-pressure handler for this policy.
+    pub fn handler(self) -> impl Fn(&BackpressureInfo) -> BackpressureAction + Send + 'static {
+        let stalled: std::sync::Mutex<Option<(u128, std::time::Instant)>> =
+            std::sync::Mutex::new(None);
+        move |info: &BackpressureInfo| {
+            let Some(hold) = self.hold else {
+                return BackpressureAction::DiscardData;
+            };
+            let now = std::time::Instant::now();
+            let Ok(mut stalled) = stalled.lock() else {
+                return BackpressureAction::DiscardData;
+            };
+            if let Some((port, until)) = *stalled {
+                if port == info.receiver_port_id && now < until {
+                    return BackpressureAction::DiscardData;
+                }
+            }
+            if info.elapsed_time >= hold {
+                *stalled = Some((info.receiver_port_id, now + STALL_PENALTY));
+                return BackpressureAction::DiscardData;
+            }
+            drop(stalled);
+            std::thread::sleep(HOLD_RETRY_SLEEP);
+            BackpressureAction::Retry
+        }
+    }
+}
 
 /// Sizes of the daemon's services. The first daemon on a prefix fixes them; a
 /// restarted daemon must use the same values while clients keep the services alive.
@@ -80,6 +147,11 @@ pub struct PortConfig {
     /// Goal-event buffer per subscriber: events a client may fall behind by
     /// before the oldest is overwritten.
     pub event_buffer: usize,
+    /// Largest journal state buffer a subscriber can ask for (4096 ≈ 4 s at
+    /// 1 kHz: a recorder's slack before it holds the daemon back or loses data).
+    pub journal_buffer: usize,
+    /// What the journal publishers do with a full subscriber.
+    pub journal: JournalPolicy,
 }
 
 impl Default for PortConfig {
@@ -89,6 +161,8 @@ impl Default for PortConfig {
             max_clients: 16,
             max_subscribers: 16,
             event_buffer: 256,
+            journal_buffer: 4096,
+            journal: JournalPolicy::REALTIME,
         }
     }
 }
@@ -238,6 +312,11 @@ pub struct DaemonPorts {
     state: Publisher<ipc::Service, StateSample, ()>,
     events: Publisher<ipc::Service, GoalEvent, ()>,
     wake: Notifier<ipc::Service>,
+    scene: Publisher<ipc::Service, SceneSample, ()>,
+    config: Publisher<ipc::Service, ConfigSample, ()>,
+    journal_state: Publisher<ipc::Service, StateSample, ()>,
+    journal_events: Publisher<ipc::Service, GoalEvent, ()>,
+    journal_commands: Publisher<ipc::Service, CommandRecord, ()>,
     counters: IpcCounters,
     prefix: String,
     // Declared last: dropped after every port.
@@ -307,6 +386,8 @@ impl DaemonPorts {
             max_clients: config.max_clients.max(1),
             max_subscribers: config.max_subscribers.max(1),
             event_buffer: config.event_buffer.max(1),
+            journal_buffer: config.journal_buffer.max(1),
+            journal: config.journal,
         };
         let name = node_name(DAEMON_NODE_NAME).map_err(|cause| IpcError::Service {
             service: prefix.to_owned(),
@@ -336,12 +417,54 @@ impl DaemonPorts {
         let (command_service, server) = open_command_server(&node, prefix, &config)?;
         let (state, events) = open_publishers(&node, prefix, &config)?;
         let wake = open_wake_notifier(&node, prefix, &config)?;
+        let latest = |service: &'static str| PubSub {
+            service,
+            buffer: 1,
+            history: 1,
+            overflow: true,
+            policy: JournalPolicy::REALTIME,
+        };
+        let journal = |service: &'static str, buffer: usize| PubSub {
+            service,
+            buffer,
+            history: 0,
+            overflow: false,
+            policy: config.journal,
+        };
+        let scene = open_publisher(&node, prefix, &config, latest(services::SCENE))?;
+        let config_port = open_publisher(&node, prefix, &config, latest(services::CONFIG))?;
+        let journal_state = open_publisher(
+            &node,
+            prefix,
+            &config,
+            journal(services::JOURNAL_STATE, config.journal_buffer),
+        )?;
+        let journal_events = open_publisher(
+            &node,
+            prefix,
+            &config,
+            journal(services::JOURNAL_EVENTS, config.event_buffer),
+        )?;
+        let journal_commands = open_publisher(
+            &node,
+            prefix,
+            &config,
+            journal(
+                services::JOURNAL_COMMANDS,
+                crate::bridge::IN_FLIGHT_CAPACITY * 4,
+            ),
+        )?;
         Ok(DaemonPorts {
             server,
             command_service,
             state,
             events,
             wake,
+            scene,
+            config: config_port,
+            journal_state,
+            journal_events,
+            journal_commands,
             counters: IpcCounters::default(),
             prefix: prefix.to_owned(),
             node,
@@ -413,13 +536,44 @@ impl DaemonPorts {
         self.notify(WAKE_REPLY);
     }
 
-    /// Publishes one state sample. Non-blocking: a subscriber whose buffer is full
-    /// loses its oldest sample.
+    /// Publishes one state sample on `<p>/state` (non-blocking: a subscriber
+    /// whose buffer is full loses its oldest sample) and on `<p>/journal/state`
+    /// (see [`JournalPolicy`]).
     pub fn publish_state(&mut self, sample: &StateSample) {
-        let fault = match self.state.loan_uninit() {
-            Ok(s) => s.write_payload(*sample).send().err().map(IpcFault::Send),
-            Err(e) => Some(IpcFault::Loan(e)),
-        };
+        let fault = send_copy(&self.state, sample);
+        self.count(fault);
+        let fault = send_copy(&self.journal_state, sample);
+        self.count(fault);
+    }
+
+    /// Publishes a handled command on `<p>/journal/commands`.
+    pub fn publish_command(&mut self, record: &CommandRecord) {
+        let fault = send_copy(&self.journal_commands, record);
+        self.count(fault);
+    }
+
+    /// Publishes a scene revision on `<p>/scene`.
+    pub fn publish_scene(&mut self, scene: &SceneSample) {
+        let fault = send_copy(&self.scene, scene);
+        self.count(fault);
+    }
+
+    /// Publishes the effective configuration on `<p>/config`.
+    pub fn publish_config(&mut self, config: &ConfigSample) {
+        let fault = send_copy(&self.config, config);
+        self.count(fault);
+    }
+
+    /// Connects subscribers that joined since the last publication, handing
+    /// the kept scene and configuration to them. Cheap when nothing changed;
+    /// call it every few tens of milliseconds.
+    pub fn update_late_subscribers(&mut self) {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        let _ = self.scene.update_connections();
+        let _ = self.config.update_connections();
+    }
+
+    fn count(&mut self, fault: Option<IpcFault>) {
         if let Some(fault) = fault {
             self.counters.publish_errors += 1;
             self.counters.last_fault = Some(fault);
@@ -430,14 +584,10 @@ impl DaemonPorts {
     /// Non-blocking: a subscriber more than `event_buffer` events behind loses
     /// its oldest event.
     pub fn publish_event(&mut self, event: &GoalEvent) {
-        let fault = match self.events.loan_uninit() {
-            Ok(s) => s.write_payload(*event).send().err().map(IpcFault::Send),
-            Err(e) => Some(IpcFault::Loan(e)),
-        };
-        if let Some(fault) = fault {
-            self.counters.publish_errors += 1;
-            self.counters.last_fault = Some(fault);
-        }
+        let fault = send_copy(&self.events, event);
+        self.count(fault);
+        let fault = send_copy(&self.journal_events, event);
+        self.count(fault);
         self.notify(WAKE_GOAL_EVENT);
     }
 
@@ -488,6 +638,7 @@ fn open_command_server(
         .max_servers(1)
         .max_clients(config.max_clients)
         .max_nodes(config.max_nodes())
+        .max_active_requests_per_client(MAX_ACTIVE_REQUESTS_PER_CLIENT)
         .enable_safe_overflow_for_requests(true)
         .enable_safe_overflow_for_responses(true)
         .enable_fire_and_forget_requests(false)
@@ -576,6 +727,68 @@ fn open_publishers(
             cause: format!("{e:?}"),
         })?;
     Ok((state, events))
+}
+
+/// Loans, writes and sends one `Copy` payload. A subscriber that could not take
+/// it is not an error here (its loss shows as a gap); a failed loan or send is.
+fn send_copy<T: core::fmt::Debug + Copy + ZeroCopySend>(
+    publisher: &Publisher<ipc::Service, T, ()>,
+    value: &T,
+) -> Option<IpcFault> {
+    match publisher.loan_uninit() {
+        Ok(s) => match s.write_payload(*value).send() {
+            Ok(_) | Err(SendError::UnableToDeliver) => None,
+            Err(e) => Some(IpcFault::Send(e)),
+        },
+        Err(e) => Some(IpcFault::Loan(e)),
+    }
+}
+
+/// How one of the simpler publish-subscribe services is set up.
+#[derive(Debug, Clone, Copy)]
+struct PubSub {
+    service: &'static str,
+    buffer: usize,
+    history: usize,
+    overflow: bool,
+    policy: JournalPolicy,
+}
+
+fn open_publisher<T: core::fmt::Debug + Copy + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    prefix: &str,
+    config: &PortConfig,
+    spec: PubSub,
+) -> Result<Publisher<ipc::Service, T, ()>, IpcError> {
+    let (text, name) = service_name(prefix, spec.service).map_err(|cause| IpcError::Service {
+        service: services::name(prefix, spec.service),
+        cause,
+    })?;
+    let service = node
+        .service_builder(&name)
+        .publish_subscribe::<T>()
+        .max_publishers(1)
+        .max_subscribers(config.max_subscribers)
+        .max_nodes(config.max_nodes())
+        .subscriber_max_buffer_size(spec.buffer.max(spec.history).max(1))
+        .subscriber_max_borrowed_samples(SUBSCRIBER_BORROWED)
+        .history_size(spec.history)
+        .enable_safe_overflow(spec.overflow)
+        .open_or_create()
+        .map_err(|e| publish_subscribe_error(&text, prefix, e))?;
+    let builder = service.publisher_builder().max_loaned_samples(1);
+    let builder = if spec.overflow {
+        builder.backpressure_strategy(BackpressureStrategy::DiscardData)
+    } else {
+        builder
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .set_backpressure_handler(spec.policy.handler())
+    };
+    builder.create().map_err(|e| IpcError::Port {
+        service: text,
+        port: "publisher",
+        cause: format!("{e:?}"),
+    })
 }
 
 fn open_wake_notifier(

@@ -18,22 +18,23 @@
 //! The **log writer** receives `Copy` records from the loop through a bounded
 //! channel (`try_send`: a full channel drops the record and counts it).
 
-use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender, TrySendError, channel, sync_channel};
 use std::time::{Duration, Instant};
 
 use mimic_shm_types::{
-    CommandKind, CommandReply, FaultCode, GoalEvent, Mode, RejectReason, ReplyStatus,
+    CommandKind, CommandRecord, CommandReply, ConfigSample, FaultCode, GoalEvent, Mode,
+    RejectReason, ReplyStatus, SceneSample,
 };
 
 use crate::backend::{Backend, BackendStartError, SimBackend};
-use crate::bridge::{Bridge, REQUEST_CAPACITY};
+use crate::bridge::{Bridge, IN_FLIGHT_CAPACITY};
 use crate::clock::{Clock, RealtimeClock, VirtualClock};
 use crate::config::{BackendKind, ClockKind, DaemonConfig};
 use crate::controller::Controller;
-use crate::ipc::{DaemonPorts, IpcError, PendingCommand, PortConfig};
+use crate::intake::Intake;
+use crate::ipc::{DaemonPorts, IpcError, JournalPolicy, PendingCommand, PortConfig};
 use crate::monitor::Violation;
 
 /// Longest a shutdown waits for the arm to come to rest, in control time.
@@ -49,6 +50,22 @@ pub const IPC_POLL: Duration = Duration::from_micros(200);
 pub const IPC_IDLE_POLL: Duration = Duration::from_millis(1);
 /// How long after a command the IPC thread keeps polling fast.
 pub const IPC_ACTIVE_WINDOW: Duration = Duration::from_millis(100);
+
+/// How often the IPC thread hands the kept scene and configuration to new
+/// subscribers.
+const UPDATE_PERIOD: Duration = Duration::from_millis(20);
+/// How often the IPC thread removes the resources of dead iceoryx2 nodes.
+const CLEANUP_PERIOD: Duration = Duration::from_secs(1);
+/// Sleep of the virtual-clock loop while the IPC thread has no room for a sample.
+const VIRTUAL_BACKPRESSURE_SLEEP: Duration = Duration::from_micros(50);
+
+/// The scene the daemon starts with.
+fn initial_scene(config: &DaemonConfig) -> SceneSample {
+    let mut scene = SceneSample::empty();
+    scene.table_z = config.sim.plane.table_z;
+    scene.workspace = [[0.45, -0.35], [0.80, -0.35], [0.80, 0.35], [0.45, 0.35]];
+    scene
+}
 
 /// What went wrong starting or running the daemon.
 #[derive(Debug, thiserror::Error)]
@@ -225,8 +242,15 @@ pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, Runtim
 }
 
 /// The IPC thread: owns the ports, moves payloads between them and the bridge.
-fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>) {
-    let mut ports = match DaemonPorts::open(prefix, &PortConfig::default()) {
+fn ipc_thread(config: &DaemonConfig, bridge: &Bridge, ready: Sender<Result<(), IpcError>>) {
+    let port_config = PortConfig {
+        journal: match config.clock {
+            ClockKind::Virtual => JournalPolicy::VIRTUAL,
+            ClockKind::Realtime => JournalPolicy::REALTIME,
+        },
+        ..PortConfig::default()
+    };
+    let mut ports = match DaemonPorts::open(&config.prefix, &port_config) {
         Ok(ports) => {
             let _ = ready.send(Ok(()));
             ports
@@ -236,25 +260,38 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
             return;
         }
     };
-    let mut pending: VecDeque<PendingCommand> = VecDeque::with_capacity(REQUEST_CAPACITY);
+    match ConfigSample::new(&config.to_toml()) {
+        Some(sample) => ports.publish_config(&sample),
+        None => tracing::warn!(
+            "the configuration does not fit <prefix>/config (16 KiB of TOML): recorders cannot replay this run"
+        ),
+    }
+    // Requests waiting for the loop or scheduled in it, by ticket.
+    let mut pending: Vec<(u64, PendingCommand)> = Vec::with_capacity(IN_FLIGHT_CAPACITY);
+    let mut next_ticket: u64 = 1;
     let mut last_command = Instant::now();
+    let mut last_cleanup = Instant::now();
+    let mut last_update = Instant::now();
     loop {
         let mut worked = false;
-        while bridge.has_room_for_request() {
+        while pending.len() < IN_FLIGHT_CAPACITY && bridge.has_room_for_request() {
             let Some(command) = ports.receive_command() else {
                 break;
             };
             // The copy is what the loop validates and acts on.
-            if bridge.queue_request(*command.payload()) {
-                pending.push_back(command);
+            if bridge.queue_request(next_ticket, *command.payload()) {
+                pending.push((next_ticket, command));
+                next_ticket += 1;
             }
             worked = true;
             last_command = Instant::now();
         }
-        while let Some(reply) = bridge.take_reply() {
-            if let Some(command) = pending.pop_front() {
-                ports.reply(command, &reply);
+        while let Some(handled) = bridge.take_handled() {
+            if let Some(i) = pending.iter().position(|(t, _)| *t == handled.ticket) {
+                let (_, command) = pending.swap_remove(i);
+                ports.reply(command, &handled.record.reply);
             }
+            ports.publish_command(&handled.record);
             worked = true;
             last_command = Instant::now();
         }
@@ -269,6 +306,20 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
             ports.publish_event(&event);
             worked = true;
         }
+        if let Some(scene) = bridge.take_scene() {
+            ports.publish_scene(&scene);
+            worked = true;
+        }
+        if last_update.elapsed() >= UPDATE_PERIOD {
+            last_update = Instant::now();
+            ports.update_late_subscribers();
+        }
+        if last_cleanup.elapsed() >= CLEANUP_PERIOD {
+            // Frees the slots of clients killed without closing their ports
+            // (a dead recorder would otherwise be waited for).
+            last_cleanup = Instant::now();
+            let _ = ports.cleanup_dead_nodes();
+        }
         if !worked {
             if bridge.is_finished() {
                 break;
@@ -280,7 +331,7 @@ fn ipc_thread(prefix: &str, bridge: &Bridge, ready: Sender<Result<(), IpcError>>
         }
     }
     // Requests the loop never took: say so instead of leaving clients waiting.
-    while let Some(command) = pending.pop_front() {
+    for (_, command) in pending.drain(..) {
         let rejection = mimic_shm_types::goal::Rejection::new(RejectReason::ShuttingDown);
         let reply = CommandReply::rejected(command.payload().request_id, rejection, 0);
         ports.reply(command, &reply);
@@ -301,10 +352,10 @@ pub fn run_with_backend<B: Backend>(
     let (ready_tx, ready_rx) = channel();
     let ipc = {
         let bridge = Arc::clone(&bridge);
-        let prefix = config.prefix.clone();
+        let config = config.clone();
         std::thread::Builder::new()
             .name("mimicd-ipc".into())
-            .spawn(move || ipc_thread(&prefix, &bridge, ready_tx))
+            .spawn(move || ipc_thread(&config, &bridge, ready_tx))
             .map_err(|_| RuntimeError::Thread("IPC"))?
     };
     match ready_rx.recv() {
@@ -384,33 +435,48 @@ fn run_loop<B: Backend>(
     let brake_limit = (SHUTDOWN_BRAKE_LIMIT_S / config.period_s()) as u64;
     let max_commands = config.max_commands_per_cycle;
 
+    let virtual_clock = config.clock == ClockKind::Virtual;
+    let mut intake = Intake::new(config.period_s(), initial_scene(config));
     loop {
         let started = Instant::now();
         controller.begin_cycle();
-        let mut handled = 0;
-        while handled < max_commands {
-            let Some(request) = bridge.take_request() else {
-                break;
-            };
-            let reply = controller.handle_command(&request);
-            bridge.send_reply(reply);
+        let logs_dropped = &mut report.logs_dropped;
+        let mut sink = |ticket: u64, record: &CommandRecord| {
+            bridge.send_handled(ticket, record);
             send_log(
                 &tx,
                 LoopLog::Command {
-                    kind: request.kind,
-                    reply,
+                    kind: record.request.kind,
+                    reply: record.reply,
                 },
-                &mut report.logs_dropped,
+                logs_dropped,
             );
-            handled += 1;
-            if request.kind == CommandKind::Move.code() {
-                // Accepting a goal examines it (up to 512 IK, about 0.6 ms):
-                // one per cycle keeps the cycle bounded; the rest wait a cycle.
-                break;
+        };
+        // Accepting a goal examines it (up to 512 IK, about 0.6 ms): the
+        // intake takes at most one per cycle; the rest wait a cycle.
+        let taken = intake.run_cycle(
+            &mut controller,
+            max_commands,
+            || bridge.take_request().map(|t| (t.ticket, t.request)),
+            &mut sink,
+        );
+        if stop.load(Ordering::Relaxed) && shutdown_at.is_none() {
+            controller.request_shutdown();
+            intake.cancel_all(controller.cycle(), RejectReason::ShuttingDown, &mut sink);
+            shutdown_at = Some(controller.cycle());
+        }
+        report.commands += taken as u64;
+        if let Some(scene) = intake.take_scene_change() {
+            bridge.publish_scene(scene);
+        }
+        let sample = *controller.end_cycle();
+        if virtual_clock {
+            // Simulated time waits for the IPC thread rather than losing a
+            // sample (it may itself wait for a recorder: see JournalPolicy).
+            while bridge.states_full() && !stop.load(Ordering::Relaxed) {
+                std::thread::sleep(VIRTUAL_BACKPRESSURE_SLEEP);
             }
         }
-        report.commands += handled as u64;
-        let sample = *controller.end_cycle();
         bridge.publish_state(sample);
         while let Some(event) = controller.pop_event() {
             bridge.publish_event(event);
@@ -432,17 +498,13 @@ fn run_loop<B: Backend>(
         }
         controller.note_compute_ns(started.elapsed().as_nanos() as u64);
 
-        if stop.load(Ordering::Relaxed) && shutdown_at.is_none() {
-            controller.request_shutdown();
-            shutdown_at = Some(sample.cycle);
-        }
         if let Some(at) = shutdown_at
             && (!controller.is_busy() || sample.cycle - at > brake_limit)
         {
             report.cycles = sample.cycle + 1;
             break;
         }
-        let tick = clock.wait(controller.is_busy() || handled > 0);
+        let tick = clock.wait(controller.is_busy() || taken > 0);
         controller.note_deadline(tick.missed);
         report.max_lateness_ns = report.max_lateness_ns.max(tick.lateness_ns);
     }

@@ -587,15 +587,16 @@ fn per_cycle_allocations() {
     // `Publisher::loan_uninit` / `ActiveRequest::loan_uninit`, and one
     // `Arc<AtomicUsize>` per received request (`Server::create_active_request`).
     // Pinned here as upper bounds so that a regression shows, and so that an
-    // iceoryx2 that stops allocating passes.
+    // iceoryx2 that stops allocating passes. A state sample and a goal event
+    // each go out twice: on their own service and on the journal.
     assert!(
-        state.1 <= state.0,
+        state.1 <= 2 * state.0,
         "publish_state: {} allocations in {} calls",
         state.1,
         state.0
     );
     assert!(
-        event.1 <= event.0,
+        event.1 <= 2 * event.0,
         "publish_event: {} allocations in {} calls",
         event.1,
         event.0

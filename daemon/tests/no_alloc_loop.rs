@@ -12,17 +12,28 @@ use mimic_daemon::backend::{Backend, SimBackend};
 use mimic_daemon::bridge::Bridge;
 use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
-use mimic_shm_types::{CommandKind, CommandRequest, GoalSpace, Mode};
+use mimic_daemon::intake::Intake;
+use mimic_shm_types::{CommandKind, CommandRequest, GoalSpace, Mode, SceneSample};
 
 struct Counting;
 
 static COUNTING: AtomicBool = AtomicBool::new(false);
+
+thread_local! {
+    /// Set on the thread that runs the loop: only its allocations count (the
+    /// test harness's own threads may allocate while it runs).
+    static LOOP_THREAD: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNTING.load(Ordering::Relaxed) && LOOP_THREAD.with(|t| t.get())
+}
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -33,7 +44,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -72,41 +83,61 @@ fn ten_thousand_cycles_of_goals_allocate_nothing() {
     let reset = CommandRequest::new(CommandKind::Reset, 6);
     let mut bad = plane;
     bad.goal.points[3][0] = f64::NAN;
+    let add = CommandRequest::add_obstacle(7, 0.6, 0.1, 0.05, 0.3).unwrap();
+    let remove = CommandRequest::remove_obstacle(8, 1);
     let bridge = Bridge::default();
+    let mut intake = Intake::new(config.period_s(), SceneSample::empty());
     // Warm up one cycle, then count.
     c.begin_cycle();
     c.end_cycle();
 
+    LOOP_THREAD.with(|t| t.set(true));
     COUNTING.store(true, Ordering::SeqCst);
     let script = [
-        &plane, &joint, &dct, &bad, &plane, &stop, &dct, &estop, &reset, &joint,
+        &plane, &joint, &add, &dct, &bad, &plane, &stop, &dct, &estop, &reset, &remove, &joint,
     ];
     let mut next = 0;
     let mut accepted = 0;
     let mut moving_cycles = 0;
+    let mut scheduled_done = 0;
     for cycle in 0..10_000u64 {
         c.begin_cycle();
         // A command every 900 cycles: goals preempt, stop and estop interrupt.
         if cycle % 900 == 0 {
             // The IPC thread's side (not counted in a real daemon, but it
             // does not allocate either).
-            assert!(bridge.queue_request(*script[next % script.len()]));
+            assert!(bridge.queue_request(next as u64, *script[next % script.len()]));
             next += 1;
+            // And a stop scheduled 850 cycles ahead, every fourth time.
+            if next % 4 == 0 {
+                let at = c.cycle() + 850;
+                assert!(bridge.queue_request(0, stop.at(at)));
+            }
         }
         if c.mode() == Mode::Estopped && c.setpoint().is_at_rest() {
-            assert!(bridge.queue_request(reset));
+            assert!(bridge.queue_request(0, reset));
         }
-        while let Some(request) = bridge.take_request() {
-            let reply = c.handle_command(&request);
-            accepted +=
-                (reply.outcome().is_ok() && request.kind == CommandKind::Move.code()) as u32;
-            bridge.send_reply(reply);
+        intake.run_cycle(
+            &mut c,
+            4,
+            || bridge.take_request().map(|t| (t.ticket, t.request)),
+            &mut |ticket, record| {
+                accepted += (record.reply.outcome().is_ok()
+                    && record.request.kind == CommandKind::Move.code())
+                    as u32;
+                scheduled_done += (record.request.at_cycle != 0) as u32;
+                bridge.send_handled(ticket, record);
+            },
+        );
+        if let Some(scene) = intake.take_scene_change() {
+            bridge.publish_scene(scene);
         }
         bridge.publish_state(*c.end_cycle());
         while let Some(event) = c.pop_event() {
             bridge.publish_event(event);
         }
-        while bridge.take_reply().is_some() {}
+        while bridge.take_handled().is_some() {}
+        let _ = bridge.take_scene();
         while bridge.take_event().is_some() {}
         if cycle % 64 == 0 {
             while bridge.take_state().is_some() {}
@@ -125,6 +156,11 @@ fn ten_thousand_cycles_of_goals_allocate_nothing() {
         moving_cycles > 5_000,
         "goals must really execute ({moving_cycles} cycles moving)"
     );
+    assert!(
+        scheduled_done >= 2,
+        "scheduled commands must really run ({scheduled_done})"
+    );
+    assert!(intake.scene().revision > 2, "the scene must really change");
     assert_ne!(c.mode(), Mode::Faulted);
     assert_eq!(allocations, 0, "the control cycle allocated");
 }

@@ -149,9 +149,16 @@ mod tests {
         let h = header(FrameFormat::Rgb8, 800, 600, 2400);
         assert_eq!(h.check(2400 * 600), Ok(FrameFormat::Rgb8));
         assert!(h.check(2400 * 600 - 1).is_err());
-        assert!(header(FrameFormat::Rgb8, 800, 600, 2399).check(2399 * 600).is_err());
+        assert!(
+            header(FrameFormat::Rgb8, 800, 600, 2399)
+                .check(2399 * 600)
+                .is_err()
+        );
         assert!(header(FrameFormat::Rgb8, 0, 600, 0).check(0).is_err());
-        assert_eq!(header(FrameFormat::Point, 800, 600, 0).check(0), Ok(FrameFormat::Point));
+        assert_eq!(
+            header(FrameFormat::Point, 800, 600, 0).check(0),
+            Ok(FrameFormat::Point)
+        );
         assert!(header(FrameFormat::Point, 800, 600, 0).check(3).is_err());
         let mut h = header(FrameFormat::Rgb8, u32::MAX, u32::MAX, u32::MAX);
         assert!(h.check(0).is_err());

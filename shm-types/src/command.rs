@@ -80,10 +80,25 @@ wire_enum! {
         /// The command cancelled: an e-stop or shutdown dropped it before the
         /// cycle it was scheduled at.
         Cancelled = 25 => "cancelled",
+        /// `at_cycle` is further ahead than the daemon schedules (one hour).
+        TooFarAhead = 26 => "too_far_ahead",
     }
 }
 
 impl RejectReason {
+    /// Whether the daemon's scheduler (not the controller) gave this reason:
+    /// such a command never reached the controller, so a replay skips it.
+    pub const fn is_schedule_rejection(self) -> bool {
+        matches!(
+            self,
+            RejectReason::TooLate
+                | RejectReason::ScheduleFull
+                | RejectReason::ScheduleConflict
+                | RejectReason::Cancelled
+                | RejectReason::TooFarAhead
+        )
+    }
+
     /// A sentence for a person: what is wrong and what to do.
     pub const fn describe(self) -> &'static str {
         match self {
@@ -133,6 +148,9 @@ impl RejectReason {
             RejectReason::UnknownObstacle => "no obstacle has this id: list the scene first",
             RejectReason::Cancelled => {
                 "the scheduled command was cancelled by an e-stop or shutdown before its cycle"
+            }
+            RejectReason::TooFarAhead => {
+                "at_cycle is more than an hour of cycles ahead: schedule closer to now"
             }
         }
     }

@@ -38,10 +38,10 @@ pub mod scene;
 pub mod services;
 pub mod state;
 
+pub use camera::{FrameFormat, FrameHeader, PointStatus};
 pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
-pub use camera::{FrameFormat, FrameHeader, PointStatus};
 pub use journal::{CommandRecord, ConfigSample};
 pub use scene::{MAX_OBSTACLES, Obstacle, SceneSample};
 pub use state::{BackendCode, FaultCode, LimitSet, Mode, StateSample};

@@ -136,13 +136,22 @@ mod tests {
         assert_eq!(ok.validate(), Ok(ok));
         let mut bad = ok;
         bad.radius = 0.0;
-        assert_eq!(bad.validate(), Err(Rejection::at(RejectReason::OutOfRange, 2)));
+        assert_eq!(
+            bad.validate(),
+            Err(Rejection::at(RejectReason::OutOfRange, 2))
+        );
         bad = ok;
         bad.y = f64::NAN;
-        assert_eq!(bad.validate(), Err(Rejection::at(RejectReason::NonFinite, 1)));
+        assert_eq!(
+            bad.validate(),
+            Err(Rejection::at(RejectReason::NonFinite, 1))
+        );
         bad = ok;
         bad.height = 5.0;
-        assert_eq!(bad.validate(), Err(Rejection::at(RejectReason::OutOfRange, 3)));
+        assert_eq!(
+            bad.validate(),
+            Err(Rejection::at(RejectReason::OutOfRange, 3))
+        );
     }
 
     #[test]
