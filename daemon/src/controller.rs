@@ -81,6 +81,19 @@ struct ActiveGoal {
     phase: Phase,
 }
 
+/// Where [`Controller::resume`] picks a recorded run up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Resume {
+    /// The cycle about to run.
+    pub cycle: u64,
+    /// The setpoint held at rest.
+    pub setpoint: Joints,
+    /// The id the next accepted goal gets.
+    pub next_goal_id: u64,
+    /// Deadlines missed so far (reported in the samples).
+    pub deadline_misses: u64,
+}
+
 /// The control state machine over one backend.
 #[derive(Debug)]
 pub struct Controller<B: Backend> {
@@ -172,6 +185,34 @@ impl<B: Backend> Controller<B> {
             last_violation: None,
             brake_overrides: 0,
         }
+    }
+
+    /// A controller that continues a recorded run: idle, holding `resume.setpoint`
+    /// at rest, about to run cycle `resume.cycle`, the next goal numbered
+    /// `resume.next_goal_id`. `initial` is what the backend measures now. An
+    /// idle controller at rest has no other state (the generator and the monitor
+    /// are canonical when idle), so this is the recorded controller exactly.
+    pub fn resume(config: &DaemonConfig, backend: B, initial: Measured, resume: Resume) -> Self {
+        let mut c = Self::new(config, backend, initial);
+        c.generator.reset_to(resume.setpoint);
+        c.monitor.reset_to(resume.setpoint);
+        c.cycle = resume.cycle;
+        c.next_goal_id = resume.next_goal_id.max(1);
+        c.last_goal_id = resume.next_goal_id.saturating_sub(1);
+        c.goal.ik_before = resume.setpoint;
+        c.goal.ik_at = resume.setpoint;
+        c.goal.id = c.last_goal_id;
+        c.deadline_misses = resume.deadline_misses;
+        c
+    }
+
+    /// Becomes idle, holding the setpoint at rest in the canonical state (the
+    /// tracker's memory of the last goal forgotten), so that an idle
+    /// controller is fully described by its setpoint and cycle.
+    fn become_idle(&mut self) {
+        self.mode = Mode::Idle;
+        let q = self.generator.state().position;
+        self.generator.reset_to(q);
     }
 
     /// The current mode.
@@ -340,7 +381,7 @@ impl<B: Backend> Controller<B> {
         }
         // Otherwise the servo is closing a residual lag smaller than the
         // threshold: keep the setpoint, so the stream has no step at all.
-        self.mode = Mode::Idle;
+        self.become_idle();
         self.fault = FaultCode::None;
         self.fault_joint = u32::MAX;
         self.consecutive_misses = 0;
@@ -511,7 +552,7 @@ impl<B: Backend> Controller<B> {
             Mode::Stopping => {
                 let r = self.generator.brake();
                 if r == Ok(StepStatus::Reached) {
-                    self.mode = Mode::Idle;
+                    self.become_idle();
                 }
                 r
             }
@@ -560,7 +601,7 @@ impl<B: Backend> Controller<B> {
             if settled {
                 self.push_event(GoalEventKind::Finished, AbortReason::None);
                 self.goal_active = false;
-                self.mode = Mode::Idle;
+                self.become_idle();
             } else if waited >= self.settle_cycles {
                 let joint = (0..NUM_JOINTS).max_by(|&a, &b| {
                     let e = |j: usize| {

@@ -116,10 +116,11 @@ impl JournalPolicy {
             let Ok(mut stalled) = stalled.lock() else {
                 return BackpressureAction::DiscardData;
             };
-            if let Some((port, until)) = *stalled {
-                if port == info.receiver_port_id && now < until {
-                    return BackpressureAction::DiscardData;
-                }
+            if let Some((port, until)) = *stalled
+                && port == info.receiver_port_id
+                && now < until
+            {
+                return BackpressureAction::DiscardData;
             }
             if info.elapsed_time >= hold {
                 *stalled = Some((info.receiver_port_id, now + STALL_PENALTY));

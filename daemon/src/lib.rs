@@ -42,5 +42,6 @@ pub mod intake;
 pub mod ipc;
 pub mod monitor;
 pub mod reference;
+pub mod replay;
 pub mod runtime;
 pub mod streams;

@@ -135,6 +135,14 @@ impl SimArm {
         self.ee_pose().translation
     }
 
+    /// Puts the joints at `q` moving at `v`, healthy: the state a recording
+    /// shows (measured positions and velocities), so that a replay continues
+    /// bit for bit where the recorded arm was.
+    pub fn set_state(&mut self, q: &Joints, v: &Joints) {
+        self.servo.set_state(*q, *v);
+        self.fault = SimFault::None;
+    }
+
     /// Puts the arm at rest at `q` and clears any fault.
     pub fn reset_to(&mut self, q: &Joints) {
         self.servo.reset_to(*q);

@@ -202,6 +202,12 @@ impl ServoModel {
         self.velocity = [0.0; NUM_JOINTS];
     }
 
+    /// Puts the joints at `q` moving at `v` (to resume a recorded run exactly).
+    pub fn set_state(&mut self, q: Joints, v: Joints) {
+        self.position = q;
+        self.velocity = v;
+    }
+
     /// Stops the joints where they are (brakes on): zero velocity, same position.
     pub fn hold(&mut self) {
         self.velocity = [0.0; NUM_JOINTS];
