@@ -7,6 +7,12 @@
 //! - [`ServoModel`]: per-joint second-order servo lag, discretised exactly.
 //! - [`SimArm`]: all of it together, with following-error and injected faults,
 //!   configured by a [`SimConfig`] (serde, with defaults).
+//! - [`Scene`]: the table, the four workspace corners, obstacles (vertical
+//!   cylinders) and the coloured marker disc above the gripper ([`SceneConfig`]).
+//! - [`Camera`] and [`Renderer`]: the virtual pinhole camera at the side of the
+//!   workspace (radial distortion, pixel noise), rendering RGB frames with
+//!   perspective and occlusion, or reporting the projected marker centre
+//!   without an image ([`Camera::observe_marker`], the fast mode).
 //!
 //! Units: metres, radians, seconds, base frame of the robot (z up, origin on the
 //! floor of the base, J1 axis along z).
@@ -48,14 +54,21 @@
 #![allow(clippy::needless_range_loop)]
 
 mod arm;
+mod camera;
 mod config;
 mod kinematics;
 mod limits;
 mod plane;
 mod pose;
+mod scene;
 mod servo;
 
 pub use arm::{SimArm, SimFault};
+pub use camera::{
+    AMBIENT, BACKGROUND_RGB, CORNER_DOT_RADIUS, CORNER_RGB, Camera, CameraConfig, CameraError,
+    CameraMode, MAX_CAMERA_COORD, MAX_IMAGE_SIZE, MAX_NOISE_STD, MAX_POINT_NOISE_STD_PX, MIN_DEPTH,
+    MarkerPoint, OBSTACLE_RGB, OUTLINE_HALF_WIDTH, OUTLINE_RGB, Renderer, TABLE_RGB, Visibility,
+};
 pub use config::{DEFAULT_INITIAL_PLANE_POINT, SimConfig, SimConfigError, initial_joints_over};
 pub use kinematics::{
     DH_THETA_OFFSETS, IkBranch, IkError, IkSolutions, Kinematics, ROTATION_TOLERANCE, Rx90Geometry,
@@ -63,6 +76,10 @@ pub use kinematics::{
 pub use limits::JointLimits;
 pub use plane::EePlane;
 pub use pose::{IDENTITY3, Mat3, Pose};
+pub use scene::{
+    MAX_OBSTACLE_COORD, MAX_OBSTACLE_HEIGHT, MAX_OBSTACLE_RADIUS, MAX_OBSTACLES, MAX_SCENE_COORD,
+    MIN_WORKSPACE_AREA, Marker, Obstacle, Scene, SceneConfig, SceneError, Workspace,
+};
 pub use servo::{ServoModel, ServoParams};
 
 /// Number of joints of the RX90.
