@@ -98,6 +98,12 @@ pub struct DaemonConfig {
     pub max_consecutive_misses: u32,
     /// Real-time tuning.
     pub realtime: RealtimeConfig,
+    /// The workspace scene at start: table, workspace corners, marker,
+    /// obstacles (more can be added at run time through `<prefix>/command`).
+    pub scene: mimic_sim::SceneConfig,
+    /// The simulated camera (sim backend): intrinsics, pose, distortion, noise,
+    /// frame rate, `render` or `fast` mode.
+    pub camera: mimic_sim::CameraConfig,
 }
 
 impl Default for DaemonConfig {
@@ -114,6 +120,8 @@ impl Default for DaemonConfig {
             max_commands_per_cycle: 4,
             max_consecutive_misses: 50,
             realtime: RealtimeConfig::default(),
+            scene: mimic_sim::SceneConfig::default(),
+            camera: mimic_sim::CameraConfig::default(),
         }
     }
 }
@@ -231,6 +239,30 @@ impl DaemonConfig {
             value: e.to_string(),
             expected: "a working arm (see the message)",
         })?;
+        self.scene.validate().map_err(|e| ConfigError::Invalid {
+            field: "scene",
+            value: e.to_string(),
+            expected: "a valid scene (see the message)",
+        })?;
+        self.camera.validate().map_err(|e| ConfigError::Invalid {
+            field: "camera",
+            value: e.to_string(),
+            expected: "a valid camera (see the message)",
+        })?;
+        if self.camera.rate_hz > self.rate_hz {
+            return Err(invalid(
+                "camera.rate_hz",
+                self.camera.rate_hz,
+                "at most the control rate (rate_hz)",
+            ));
+        }
+        if (self.scene.table_z - self.sim.plane.table_z).abs() > 1e-9 {
+            return Err(invalid(
+                "scene.table_z",
+                self.scene.table_z,
+                "equal to sim.plane.table_z (one table)",
+            ));
+        }
         if !(self.settle_tolerance_rad > 0.0 && self.settle_tolerance_rad < 0.1) {
             return Err(invalid(
                 "settle_tolerance_rad",

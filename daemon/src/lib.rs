@@ -32,6 +32,7 @@
 
 pub mod backend;
 pub mod bridge;
+pub mod camera;
 pub mod client;
 pub mod clock;
 pub mod config;

@@ -29,7 +29,7 @@ use mimic_shm_types::{
 };
 
 use crate::backend::{Backend, BackendStartError, SimBackend};
-use crate::bridge::{Bridge, IN_FLIGHT_CAPACITY};
+use crate::bridge::{Bridge, IN_FLIGHT_CAPACITY, Shutter};
 use crate::clock::{Clock, RealtimeClock, VirtualClock};
 use crate::config::{BackendKind, ClockKind, DaemonConfig};
 use crate::controller::Controller;
@@ -61,10 +61,7 @@ const VIRTUAL_BACKPRESSURE_SLEEP: Duration = Duration::from_micros(50);
 
 /// The scene the daemon starts with.
 fn initial_scene(config: &DaemonConfig) -> SceneSample {
-    let mut scene = SceneSample::empty();
-    scene.table_z = config.sim.plane.table_z;
-    scene.workspace = [[0.45, -0.35], [0.80, -0.35], [0.80, 0.35], [0.45, 0.35]];
-    scene
+    crate::camera::sample_from_config(&config.scene)
 }
 
 /// What went wrong starting or running the daemon.
@@ -119,6 +116,11 @@ pub struct RunReport {
     pub replies_dropped: u64,
     /// Fault-reaction brake steps sent although the monitor refused them.
     pub brake_overrides: u64,
+    /// Camera frames published.
+    pub frames_published: u64,
+    /// Camera exposures dropped because the camera thread was busy (real-time
+    /// clock; the virtual clock waits instead).
+    pub frames_dropped: u64,
 }
 
 fn log_writer(rx: Receiver<LoopLog>) {
@@ -241,13 +243,18 @@ pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, Runtim
     run_with_backend(config, backend, stop)
 }
 
+/// What publishers without overflow do with a full subscriber, by clock.
+fn journal_policy(config: &DaemonConfig) -> JournalPolicy {
+    match config.clock {
+        ClockKind::Virtual => JournalPolicy::VIRTUAL,
+        ClockKind::Realtime => JournalPolicy::REALTIME,
+    }
+}
+
 /// The IPC thread: owns the ports, moves payloads between them and the bridge.
 fn ipc_thread(config: &DaemonConfig, bridge: &Bridge, ready: Sender<Result<(), IpcError>>) {
     let port_config = PortConfig {
-        journal: match config.clock {
-            ClockKind::Virtual => JournalPolicy::VIRTUAL,
-            ClockKind::Realtime => JournalPolicy::REALTIME,
-        },
+        journal: journal_policy(config),
         ..PortConfig::default()
     };
     let mut ports = match DaemonPorts::open(&config.prefix, &port_config) {
@@ -366,13 +373,52 @@ pub fn run_with_backend<B: Backend>(
         }
         Err(_) => return Err(RuntimeError::Thread("IPC")),
     }
+    // The simulated camera: its own thread, so rendering never delays a cycle.
+    let camera = if config.backend == BackendKind::Sim {
+        let (ready_tx, ready_rx) = channel();
+        let thread = {
+            let bridge = Arc::clone(&bridge);
+            let config = config.clone();
+            std::thread::Builder::new()
+                .name("mimicd-camera".into())
+                .spawn(move || {
+                    crate::camera::camera_thread(
+                        &config.prefix,
+                        &config.camera,
+                        &config.scene,
+                        journal_policy(&config),
+                        &bridge,
+                        ready_tx,
+                    )
+                })
+                .map_err(|_| RuntimeError::Thread("camera"))?
+        };
+        match ready_rx.recv() {
+            Ok(Ok(())) => Some(thread),
+            Ok(Err(e)) => {
+                bridge.finish();
+                let _ = thread.join();
+                let _ = ipc.join();
+                return Err(e.into());
+            }
+            Err(_) => return Err(RuntimeError::Thread("camera")),
+        }
+    } else {
+        None
+    };
     let result: Result<RunReport, RuntimeError> = backend
         .start()
-        .map(|initial| run_loop(config, backend, initial, &bridge, stop))
+        .map(|initial| run_loop(config, backend, initial, &bridge, stop, camera.is_some()))
         .map_err(RuntimeError::from);
     bridge.finish();
     ipc.join().map_err(|_| RuntimeError::Thread("IPC"))?;
+    let camera_report = match camera {
+        Some(thread) => thread.join().map_err(|_| RuntimeError::Thread("camera"))?,
+        None => crate::camera::CameraReport::default(),
+    };
     let mut report = result?;
+    report.frames_published = camera_report.published;
+    report.frames_dropped = bridge.frames_dropped();
     let (states, events, replies) = bridge.dropped();
     report.states_dropped = states;
     report.events_dropped += events;
@@ -404,6 +450,7 @@ fn run_loop<B: Backend>(
     initial: crate::backend::Measured,
     bridge: &Bridge,
     stop: &AtomicBool,
+    camera: bool,
 ) -> RunReport {
     let backend_name = backend.name();
     let mut controller = Controller::new(config, backend, initial);
@@ -436,6 +483,9 @@ fn run_loop<B: Backend>(
     let max_commands = config.max_commands_per_cycle;
 
     let virtual_clock = config.clock == ClockKind::Virtual;
+    let frame_every =
+        camera.then(|| crate::camera::cycles_per_frame(config.rate_hz, &config.camera));
+    let mut frame = 0u64;
     let mut intake = Intake::new(config.period_s(), initial_scene(config));
     loop {
         let started = Instant::now();
@@ -478,6 +528,23 @@ fn run_loop<B: Backend>(
             }
         }
         bridge.publish_state(sample);
+        if let Some(every) = frame_every
+            && sample.cycle % every == 0
+        {
+            if virtual_clock {
+                while bridge.shutters_full() && !stop.load(Ordering::Relaxed) {
+                    std::thread::sleep(VIRTUAL_BACKPRESSURE_SLEEP);
+                }
+            }
+            bridge.expose(&Shutter {
+                frame,
+                cycle: sample.cycle,
+                time_s: sample.time_s,
+                flange: sample.ee,
+                scene: *intake.scene(),
+            });
+            frame += 1;
+        }
         while let Some(event) = controller.pop_event() {
             bridge.publish_event(event);
             send_log(&tx, LoopLog::Event(event), &mut report.logs_dropped);

@@ -77,6 +77,27 @@ pub struct FrameHeader {
 const _: () = assert!(core::mem::size_of::<FrameHeader>() == 80);
 const _: () = assert!(core::mem::align_of::<FrameHeader>() == 8);
 
+impl Default for FrameHeader {
+    /// An empty point frame of this contract version (no pixels, no point).
+    fn default() -> Self {
+        FrameHeader {
+            header: Header::CURRENT,
+            format: FrameFormat::Point.code(),
+            point_status: PointStatus::None.code(),
+            width: 0,
+            height: 0,
+            stride: 0,
+            reserved: 0,
+            frame: 0,
+            cycle: 0,
+            time_s: 0.0,
+            scene_revision: 0,
+            point_u: f64::NAN,
+            point_v: f64::NAN,
+        }
+    }
+}
+
 impl FrameHeader {
     /// The format, or `None` for an unknown code.
     pub fn format(&self) -> Option<FrameFormat> {

@@ -17,7 +17,7 @@ struct BinaryLocation {
 
 /// `current_exe()` is `<target>/[<triple>/]<profile>/deps/<test>-<hash>`; the
 /// binary is `<target>/[<triple>/]<profile>/mimicd`.
-fn locate_binary() -> Result<BinaryLocation, HarnessError> {
+fn locate_binary(package: &str, bin: &str) -> Result<BinaryLocation, HarnessError> {
     let exe = std::env::current_exe().map_err(|cause| HarnessError::Io {
         what: "finding the test executable".into(),
         cause,
@@ -38,9 +38,9 @@ fn locate_binary() -> Result<BinaryLocation, HarnessError> {
     let mut cargo_args: Vec<String> = vec![
         "build".into(),
         "-p".into(),
-        "mimic-daemon".into(),
+        package.into(),
         "--bin".into(),
-        "mimicd".into(),
+        bin.into(),
     ];
     match profile_name {
         "debug" => {}
@@ -70,7 +70,7 @@ fn locate_binary() -> Result<BinaryLocation, HarnessError> {
     cargo_args.push("--target-dir".into());
     cargo_args.push(target_dir.display().to_string());
     Ok(BinaryLocation {
-        path: profile_dir.join("mimicd"),
+        path: profile_dir.join(bin),
         cargo_args,
     })
 }
@@ -125,27 +125,38 @@ fn build_binary(location: &BinaryLocation) -> Result<(), String> {
 pub fn mimicd_binary() -> Result<PathBuf, HarnessError> {
     static BINARY: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     BINARY
-        .get_or_init(|| {
-            let location = locate_binary().map_err(|e| e.to_string())?;
-            match build_binary(&location) {
-                Ok(()) if location.path.is_file() => Ok(location.path),
-                Ok(()) => Err(format!(
-                    "cargo built mimic-daemon but {} does not exist",
-                    location.path.display()
-                )),
-                Err(why) if location.path.is_file() => {
-                    eprintln!(
-                        "mimic-tests: warning: could not rebuild mimicd, using the existing {} (it may be stale): {why}",
-                        location.path.display()
-                    );
-                    Ok(location.path)
-                }
-                Err(why) => Err(format!(
-                    "{} does not exist and could not be built; build it with `cargo build -p mimic-daemon --bin mimicd` (same profile as the tests): {why}",
-                    location.path.display()
-                )),
-            }
-        })
+        .get_or_init(|| built("mimic-daemon", "mimicd"))
         .clone()
         .map_err(HarnessError::Binary)
+}
+
+/// The `mimic` CLI binary, built like [`mimicd_binary`].
+pub fn mimic_binary() -> Result<PathBuf, HarnessError> {
+    static BINARY: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    BINARY
+        .get_or_init(|| built("mimic-tools", "mimic"))
+        .clone()
+        .map_err(HarnessError::Binary)
+}
+
+fn built(package: &str, bin: &str) -> Result<PathBuf, String> {
+    let location = locate_binary(package, bin).map_err(|e| e.to_string())?;
+    match build_binary(&location) {
+        Ok(()) if location.path.is_file() => Ok(location.path),
+        Ok(()) => Err(format!(
+            "cargo built {package} but {} does not exist",
+            location.path.display()
+        )),
+        Err(why) if location.path.is_file() => {
+            eprintln!(
+                "mimic-tests: warning: could not rebuild {bin}, using the existing {} (it may be stale): {why}",
+                location.path.display()
+            );
+            Ok(location.path)
+        }
+        Err(why) => Err(format!(
+            "{} does not exist and could not be built; build it with `cargo build -p {package} --bin {bin}` (same profile as the tests): {why}",
+            location.path.display()
+        )),
+    }
 }

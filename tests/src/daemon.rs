@@ -52,9 +52,30 @@ impl Daemon {
     /// Starts `mimicd` on `prefix` (e.g. the prefix of a daemon that was
     /// killed) and waits up to [`START_TIMEOUT`] until a client can connect.
     pub fn start_on(prefix: &str) -> Result<Daemon, HarnessError> {
+        Daemon::start_with(prefix, None)
+    }
+
+    /// Starts `mimicd` on `prefix` with `config` (TOML text, written to a file
+    /// beside the log and passed with `--config`; the flags still set backend,
+    /// clock and prefix).
+    pub fn start_configured(name: &str, config: &str) -> Result<Daemon, HarnessError> {
+        Daemon::start_with(&unique_prefix(name), Some(config))
+    }
+
+    fn start_with(prefix: &str, config: Option<&str>) -> Result<Daemon, HarnessError> {
         let binary = mimicd_binary()?;
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let log = std::env::temp_dir().join(format!("mimic-tests-{prefix}.{n}.log"));
+        let mut config_args = Vec::new();
+        if let Some(text) = config {
+            let path = std::env::temp_dir().join(format!("mimic-tests-{prefix}.{n}.toml"));
+            std::fs::write(&path, text).map_err(|cause| HarnessError::Io {
+                what: format!("writing {}", path.display()),
+                cause,
+            })?;
+            config_args.push("--config".to_owned());
+            config_args.push(path.display().to_string());
+        }
         let io = |what: String| move |cause| HarnessError::Io { what, cause };
         let stderr = File::create(&log).map_err(io(format!("creating {}", log.display())))?;
         let stdout = stderr
@@ -63,6 +84,7 @@ impl Daemon {
         let child = Command::new(&binary)
             .args(["--backend", "sim", "--clock", "virtual", "--prefix", prefix])
             .args(["--log-level", "warn"])
+            .args(&config_args)
             .stdin(Stdio::null())
             .stdout(stdout)
             .stderr(stderr)
