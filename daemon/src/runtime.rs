@@ -529,7 +529,7 @@ fn run_loop<B: Backend>(
         }
         bridge.publish_state(sample);
         if let Some(every) = frame_every
-            && sample.cycle % every == 0
+            && sample.cycle.is_multiple_of(every)
         {
             if virtual_clock {
                 while bridge.shutters_full() && !stop.load(Ordering::Relaxed) {
