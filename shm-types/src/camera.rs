@@ -99,6 +99,20 @@ impl Default for FrameHeader {
 }
 
 impl FrameHeader {
+    /// Reads a header from raw bytes (a C client's buffer, a fuzzer's input);
+    /// `None` when `bytes` is too short. Every bit pattern is a valid value (only
+    /// integers and floats, no padding); [`FrameHeader::check`] decides what it
+    /// means.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() < core::mem::size_of::<Self>() {
+            return None;
+        }
+        // SAFETY: the length was checked, the read is unaligned-safe, and every
+        // bit pattern is a valid value of this plain-old-data struct (no
+        // padding: checked by the size assertion above).
+        Some(unsafe { core::ptr::read_unaligned(bytes.as_ptr().cast::<Self>()) })
+    }
+
     /// The format, or `None` for an unknown code.
     pub fn format(&self) -> Option<FrameFormat> {
         FrameFormat::from_code(self.format)

@@ -87,3 +87,42 @@ fn short_buffers_are_refused() {
         unsafe { core::slice::from_raw_parts((&req as *const CommandRequest).cast::<u8>(), SIZE) };
     assert_eq!(CommandRequest::from_bytes(bytes), Some(req));
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2048))]
+
+    /// A frame header a peer wrote never makes the check panic, and what it
+    /// accepts describes exactly the bytes that came with it.
+    #[test]
+    fn random_frame_headers_are_checked_without_panic(
+        bytes in proptest::collection::vec(any::<u8>(), 80..=80),
+        payload_len in prop_oneof![Just(0usize), Just(2400 * 600), 0usize..10_000_000],
+    ) {
+        let h = mimic_shm_types::FrameHeader::from_bytes(&bytes).unwrap();
+        if let Ok(format) = h.check(payload_len) {
+            prop_assert!(h.width >= 1 && h.height >= 1);
+            match format {
+                mimic_shm_types::FrameFormat::Rgb8 => {
+                    prop_assert!(h.stride as u64 >= 3 * h.width as u64);
+                    prop_assert_eq!(h.stride as u64 * h.height as u64, payload_len as u64);
+                }
+                mimic_shm_types::FrameFormat::Point => prop_assert_eq!(payload_len, 0),
+            }
+        }
+    }
+
+    /// Whatever `add_obstacle` accepts is a finite obstacle within the bounds.
+    #[test]
+    fn accepted_obstacles_are_within_bounds(
+        x in any_f64(), y in any_f64(), radius in any_f64(), height in any_f64(),
+    ) {
+        if let Ok(req) = CommandRequest::add_obstacle(1, x, y, radius, height) {
+            let Ok(Command::AddObstacle(o)) = req.validate() else {
+                panic!("constructor and validation disagree");
+            };
+            prop_assert!(o.x.abs() <= 10.0 && o.y.abs() <= 10.0);
+            prop_assert!(o.radius > 0.0 && o.radius <= 1.0);
+            prop_assert!(o.height > 0.0 && o.height <= 2.0);
+        }
+    }
+}
