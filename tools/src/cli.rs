@@ -9,15 +9,18 @@ use mimic_shm_types::NUM_JOINTS;
 pub const EXIT_CODES: &str = "\
 Exit codes:
   0  success (a command was accepted, a motion finished, a watch ended)
-  1  error: no mimicd on the prefix, bad arguments, IPC failure, timeout
+  1  error: no mimicd on the prefix, bad arguments, IPC failure, timeout;
+     `replay --verify`: the replay diverged from the recording
   2  the daemon (or the client-side check of the request) rejected the command
-  3  the motion was aborted (stop, estop, fault, preemption, shutdown)";
+  3  the motion was aborted (stop, estop, fault, preemption, shutdown)
+  4  `record`: the recording lost data (state samples, camera frames)";
 
 /// mimic: the operator CLI of the mimic robot controller.
 ///
 /// Talks to a running `mimicd` through iceoryx2 shared memory (`status`,
-/// `watch`, `move`, `stop`, `estop`, `reset`) or starts one of its own
-/// (`demo`).
+/// `watch`, `move`, `stop`, `estop`, `reset`, `record`, `track`, `camera`,
+/// `scene`), works on recordings (`replay`, `plot`), or starts a daemon of
+/// its own (`demo`).
 #[derive(Debug, Parser)]
 #[command(name = "mimic", version, after_help = EXIT_CODES)]
 pub struct Cli {
@@ -110,6 +113,86 @@ pub enum Command {
     /// shuts the daemon down.
     #[command(after_help = EXIT_CODES)]
     Demo(DemoArgs),
+    /// Record a running daemon to an MCAP file, without losing a cycle
+    ///
+    /// Records every state sample, handled command and goal event from the
+    /// daemon's journal, every scene revision, and for every camera frame the
+    /// marker observation (with --images also the frame as PNG), plus the
+    /// daemon's configuration. The file opens in Foxglove and other MCAP
+    /// viewers (JSON messages with JSON Schemas); `mimic replay --verify` and
+    /// `mimic plot` read it.
+    ///
+    /// Ends after --seconds of CONTROL time (cycles, not wall time), on Ctrl-C
+    /// (SIGINT) or when the daemon goes away; the file is always finalised.
+    ///
+    /// Data loss is never silent: a gap in the state cycle numbers (under the
+    /// real-time clock the daemon does not wait for a slow recorder), a jump in
+    /// the camera frame numbers, or a message the recorder had to drop because
+    /// its disk writer fell behind is reported on stderr as it happens, summed
+    /// up at the end, stored in the file's `recording` metadata, and makes the
+    /// exit code 4.
+    ///
+    /// --json prints one object at the end: path, cycles (last - first + 1),
+    /// first_cycle, last_cycle, states, commands, events, scenes, markers,
+    /// images, lost_states, lost_frames, dropped (messages the recorder
+    /// dropped), dropped_images, ended_by ("duration", "interrupted",
+    /// "daemon_gone").
+    #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
+    Record(RecordArgs),
+    /// Check a recording: re-run its commands through the controller and compare
+    ///
+    /// With --verify, runs the recorded commands at their recorded cycles
+    /// through mimicd's controller with the recorded configuration (the
+    /// simulated backend, the virtual clock, in this process) and compares
+    /// every setpoint bit for bit with the recording. Exit 0 when identical;
+    /// exit 1 naming the first divergent cycle and joint, with the recorded
+    /// and replayed values in decimal and as hex bits.
+    ///
+    /// Without --verify, prints what the recording holds.
+    ///
+    /// --json prints one object: path, verified (false without --verify),
+    /// identical, start_cycle, cycles_compared, commands_replayed, divergence
+    /// (null, or {cycle, joint, what, recorded, replayed, recorded_bits,
+    /// replayed_bits}), and the recording's counts (states, commands, events,
+    /// markers, images, first_cycle, last_cycle, lost_states, lost_frames).
+    #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
+    Replay(ReplayArgs),
+    /// Draw a recording: end-effector path, marker path in the image, joints over time
+    ///
+    /// One figure, three panels: (a) the end-effector path on the table (x, y
+    /// metres, equal aspect) with the workspace quadrilateral and the
+    /// obstacles; (b) the marker path in image coordinates (u right, v down,
+    /// pixels) inside the image bounds, frames where the marker was not found
+    /// counted in the legend; (c) the six measured joint positions (rad) and
+    /// velocities (rad/s) over control time (s). PNG or SVG by the extension
+    /// of --out.
+    #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
+    Plot(PlotArgs),
+    /// The daemon's camera: save a frame.
+    #[command(after_help = EXIT_CODES)]
+    Camera(CameraArgs),
+    /// Print where the marker is in each camera frame, one line per frame
+    ///
+    /// Image frames go through the marker tracker of mimic-learner (hue
+    /// threshold, largest component, centroid); fast-mode (point) frames carry
+    /// the projected marker point, which is printed as it is.
+    ///
+    ///   text:  frame F  cycle C  t T s  found  u U  v V px  (status)
+    ///
+    ///   JSON:  {"frame", "cycle", "time_s", "found", "u", "v", "status", "pixels"}
+    ///
+    /// u is to the right, v down, in pixels; not found: found false, u and v
+    /// null. pixels is the marker's pixel count (null for point frames).
+    /// status: "found", "not_found", "too_small", "too_large",
+    /// "touches_border", "ambiguous" (images); "visible", "behind_camera",
+    /// "out_of_view", "occluded" (point frames). Ends after --count frames, on
+    /// Ctrl-C or when stdout is closed, with exit 0; exit 1 if the daemon goes
+    /// away.
+    #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
+    Track(TrackArgs),
+    /// The workspace scene: list, add and remove obstacles.
+    #[command(after_help = EXIT_CODES)]
+    Scene(SceneArgs),
 }
 
 /// Flags of `status`.
@@ -198,6 +281,176 @@ pub struct DemoArgs {
     pub in_process: bool,
 }
 
+/// Flags of `record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// The MCAP file to write (replaced if it exists).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: PathBuf,
+    /// Stop after this much control time, seconds [default: until Ctrl-C or
+    /// the daemon goes away].
+    #[arg(long, value_name = "S", value_parser = parse_seconds)]
+    pub seconds: Option<f64>,
+    /// Store every camera frame as a PNG image too (big: about 1 MB a frame).
+    #[arg(long)]
+    pub images: bool,
+    /// Print the final summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Flags of `replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recording.
+    #[arg(value_name = "FILE.mcap")]
+    pub file: PathBuf,
+    /// Re-run the recorded commands and compare every setpoint with the recording.
+    #[arg(long)]
+    pub verify: bool,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Flags of `plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The recording.
+    #[arg(value_name = "FILE.mcap")]
+    pub file: PathBuf,
+    /// The figure to write: .png or .svg.
+    #[arg(long, value_name = "FILE.png|svg")]
+    pub out: PathBuf,
+    /// Width, pixels.
+    #[arg(long, value_name = "W", default_value_t = mimic_tools::plot::DEFAULT_SIZE.0,
+          value_parser = clap::value_parser!(u32).range(300..=10_000))]
+    pub width: u32,
+    /// Height, pixels.
+    #[arg(long, value_name = "H", default_value_t = mimic_tools::plot::DEFAULT_SIZE.1,
+          value_parser = clap::value_parser!(u32).range(300..=10_000))]
+    pub height: u32,
+}
+
+/// `camera` and its subcommands.
+#[derive(Debug, Args)]
+pub struct CameraArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: CameraCommand,
+}
+
+/// The subcommands of `camera`.
+#[derive(Debug, Subcommand)]
+pub enum CameraCommand {
+    /// Wait for the next camera frame and save it as PNG.
+    ///
+    /// Needs image frames: a daemon whose camera runs in the fast (point)
+    /// mode publishes no pixels; start it with camera.mode = "render".
+    #[command(after_help = EXIT_CODES)]
+    Snapshot(SnapshotArgs),
+}
+
+/// Flags of `camera snapshot`.
+#[derive(Debug, Args)]
+pub struct SnapshotArgs {
+    /// The PNG file to write.
+    #[arg(long, value_name = "FILE.png")]
+    pub out: PathBuf,
+    /// Longest wait for a frame, seconds.
+    #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = parse_seconds)]
+    pub timeout: f64,
+}
+
+/// Flags of `track`.
+#[derive(Debug, Args)]
+pub struct TrackArgs {
+    /// Print JSON lines (one object per frame) instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Stop after this many frames.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+}
+
+/// `scene` and its subcommands.
+#[derive(Debug, Args)]
+pub struct SceneArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: SceneCommand,
+}
+
+/// The subcommands of `scene`.
+#[derive(Debug, Subcommand)]
+pub enum SceneCommand {
+    /// List the obstacles, the workspace corners and the scene revision.
+    ///
+    /// --json prints one object: revision, cycle, table_z, workspace [[x, y]
+    /// x 4] (metres), marker_radius, marker_offset, obstacles [{id, x, y,
+    /// radius, height}] (metres).
+    #[command(after_help = EXIT_CODES)]
+    List(SceneListArgs),
+    /// Add a cylindrical obstacle standing on the table; prints its id.
+    ///
+    /// Exit 0 when the daemon added it, 2 when it rejected it (with the reason).
+    /// --json prints one object: command, result, reason, reason_text, index
+    /// (0 x, 1 y, 2 radius, 3 height), cycle, id (null if rejected).
+    #[command(after_help = EXIT_CODES)]
+    AddObstacle(AddObstacleArgs),
+    /// Remove an obstacle by id.
+    ///
+    /// Exit 0 when removed, 2 when rejected (e.g. unknown_obstacle). --json
+    /// prints one object: command, result, reason, reason_text, index, cycle,
+    /// id.
+    #[command(after_help = EXIT_CODES)]
+    RemoveObstacle(RemoveObstacleArgs),
+}
+
+/// Flags of `scene list`.
+#[derive(Debug, Args)]
+pub struct SceneListArgs {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Flags of `scene add-obstacle`.
+#[derive(Debug, Args)]
+pub struct AddObstacleArgs {
+    /// Centre x on the table, metres (robot base frame).
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub x: f64,
+    /// Centre y on the table, metres.
+    #[arg(long, value_name = "Y", allow_hyphen_values = true)]
+    pub y: f64,
+    /// Radius, metres.
+    #[arg(long, short = 'r', value_name = "R", allow_hyphen_values = true)]
+    pub r: f64,
+    /// Height above the table, metres.
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 0.3,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Flags of `scene remove-obstacle`.
+#[derive(Debug, Args)]
+pub struct RemoveObstacleArgs {
+    /// The obstacle's id (see `mimic scene list`).
+    #[arg(value_name = "ID")]
+    pub id: u64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// Parses `X,Y`.
 fn parse_xy(text: &str) -> Result<[f64; 2], String> {
     let v = parse_list(text)?;
@@ -280,6 +533,63 @@ mod tests {
             Cli::try_parse_from(["mimic", "move", "--xy", "0.6,0", "--joints", "0,0,0,0,0,0"])
                 .is_err()
         );
+    }
+
+    #[test]
+    fn new_subcommands_parse() {
+        let cli = Cli::try_parse_from([
+            "mimic",
+            "record",
+            "--out",
+            "a.mcap",
+            "--seconds",
+            "2.5",
+            "--images",
+            "--json",
+        ])
+        .unwrap();
+        let Command::Record(r) = cli.command else {
+            panic!("not record")
+        };
+        assert_eq!((r.seconds, r.images, r.json), (Some(2.5), true, true));
+        assert!(Cli::try_parse_from(["mimic", "record"]).is_err());
+        assert!(Cli::try_parse_from(["mimic", "record", "--out", "a", "--seconds", "0"]).is_err());
+        let cli = Cli::try_parse_from(["mimic", "replay", "a.mcap", "--verify"]).unwrap();
+        assert!(matches!(
+            cli.command,
+            Command::Replay(ReplayArgs { verify: true, .. })
+        ));
+        let cli = Cli::try_parse_from(["mimic", "plot", "a.mcap", "--out", "a.svg"]).unwrap();
+        let Command::Plot(p) = cli.command else {
+            panic!("not plot")
+        };
+        assert_eq!((p.width, p.height), (1600, 1200));
+        assert!(
+            Cli::try_parse_from(["mimic", "plot", "a", "--out", "b.png", "--width", "5"]).is_err()
+        );
+        let cli = Cli::try_parse_from([
+            "mimic",
+            "scene",
+            "add-obstacle",
+            "--x",
+            "0.6",
+            "--y",
+            "-0.1",
+            "--r",
+            "0.05",
+        ])
+        .unwrap();
+        let Command::Scene(SceneArgs {
+            command: SceneCommand::AddObstacle(a),
+        }) = cli.command
+        else {
+            panic!("not add-obstacle")
+        };
+        assert_eq!((a.x, a.y, a.r, a.height), (0.6, -0.1, 0.05, 0.3));
+        assert!(Cli::try_parse_from(["mimic", "scene", "remove-obstacle", "3"]).is_ok());
+        assert!(Cli::try_parse_from(["mimic", "scene", "list", "--json"]).is_ok());
+        assert!(Cli::try_parse_from(["mimic", "camera", "snapshot", "--out", "f.png"]).is_ok());
+        assert!(Cli::try_parse_from(["mimic", "track", "--count", "3", "--json"]).is_ok());
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! `RejectReason::name`, `AbortReason::name`); angles are radians, lengths
 //! metres, times seconds; joint indices are 0-based, as on the wire.
 
-use mimic_shm_types::{FaultCode, GoalEvent, Joints, StateSample};
+use mimic_shm_types::{FaultCode, GoalEvent, Joints, SceneSample, StateSample};
+use mimic_tools::recording::{MarkerRecord, RecorderCounters, Recording, WriteSummary};
 use serde_json::{Value, json};
 
 /// The backend's wire name, or `unknown(<code>)`.
@@ -159,6 +160,145 @@ pub fn command_outcome(command: &str, result: &str, reason: &Reason, cycle: u64)
     })
 }
 
+/// The `record --json` summary.
+pub fn record_summary(path: &str, s: &WriteSummary, c: &RecorderCounters) -> Value {
+    let cycles = match (s.first_cycle, s.last_cycle) {
+        (Some(a), Some(b)) => b.saturating_sub(a) + 1,
+        _ => 0,
+    };
+    json!({
+        "path": path,
+        "cycles": cycles,
+        "first_cycle": s.first_cycle,
+        "last_cycle": s.last_cycle,
+        "states": s.states,
+        "commands": s.commands,
+        "events": s.events,
+        "scenes": s.scenes,
+        "markers": s.markers,
+        "images": s.images,
+        "lost_states": c.lost_states,
+        "lost_frames": c.lost_frames,
+        "dropped": c.dropped,
+        "dropped_images": c.dropped_images,
+        "ended_by": c.ended_by.name(),
+    })
+}
+
+/// One `track --json` line: exactly frame, cycle, time_s, found, u, v,
+/// status, pixels (u, v null when not found; pixels null for point frames).
+pub fn track_line(m: &MarkerRecord) -> Value {
+    json!({
+        "frame": m.frame,
+        "cycle": m.cycle,
+        "time_s": m.time_s,
+        "found": m.found,
+        "u": m.u,
+        "v": m.v,
+        "status": m.status,
+        "pixels": m.pixels,
+    })
+}
+
+/// The `scene list --json` object.
+pub fn scene(s: &SceneSample) -> Value {
+    let obstacles: Vec<Value> = s
+        .obstacles()
+        .iter()
+        .map(|o| json!({ "id": o.id, "x": o.x, "y": o.y, "radius": o.radius, "height": o.height }))
+        .collect();
+    json!({
+        "revision": s.revision,
+        "cycle": s.cycle,
+        "table_z": s.table_z,
+        "workspace": s.workspace,
+        "marker_radius": s.marker_radius,
+        "marker_offset": s.marker_offset,
+        "obstacles": obstacles,
+    })
+}
+
+/// The `scene add-obstacle|remove-obstacle --json` object.
+pub fn scene_outcome(
+    command: &str,
+    result: &str,
+    reason: &Reason,
+    cycle: u64,
+    id: Option<u64>,
+) -> Value {
+    let mut v = command_outcome(command, result, reason, cycle);
+    v["id"] = json!(id);
+    v
+}
+
+/// What a recording holds, for `replay --json`.
+pub fn recording_counts(path: &str, r: &Recording) -> Value {
+    let counters = r.counters.as_ref();
+    json!({
+        "path": path,
+        "prefix": r.info.prefix,
+        "period_s": r.info.period_s,
+        "contract_version": r.info.contract_version,
+        "finalised": counters.is_some(),
+        "states": r.states.len(),
+        "commands": r.commands.len(),
+        "events": r.events.len(),
+        "scenes": r.scenes.len(),
+        "markers": r.markers.len(),
+        "images": r.images,
+        "first_cycle": r.states.first().map(|s| s.cycle),
+        "last_cycle": r.states.last().map(|s| s.cycle),
+        "lost_states": counters.map(|c| c.lost_states),
+        "lost_frames": counters.map(|c| c.lost_frames),
+        "ended_by": counters.map(|c| c.ended_by.name()),
+    })
+}
+
+/// The first difference of a replay, for `replay --json`.
+#[derive(Debug, Clone, Copy)]
+pub struct Divergence {
+    /// The cycle.
+    pub cycle: u64,
+    /// Joint (setpoint) or command sequence (reply).
+    pub joint: usize,
+    /// `setpoint`, `mode` or `reply`.
+    pub what: &'static str,
+    /// Recorded value.
+    pub recorded: f64,
+    /// Replayed value.
+    pub replayed: f64,
+}
+
+/// The replay part of `replay --json`.
+pub fn replay_result(
+    start_cycle: u64,
+    cycles_compared: u64,
+    commands_replayed: u64,
+    commands_skipped: u64,
+    divergence: Option<&Divergence>,
+) -> Value {
+    let divergence = divergence.map(|d| {
+        json!({
+            "cycle": d.cycle,
+            "joint": d.joint,
+            "what": d.what,
+            "recorded": d.recorded,
+            "replayed": d.replayed,
+            "recorded_bits": format!("0x{:016x}", d.recorded.to_bits()),
+            "replayed_bits": format!("0x{:016x}", d.replayed.to_bits()),
+        })
+    });
+    json!({
+        "verified": true,
+        "identical": divergence.is_none(),
+        "start_cycle": start_cycle,
+        "cycles_compared": cycles_compared,
+        "commands_replayed": commands_replayed,
+        "commands_skipped": commands_skipped,
+        "divergence": divergence,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -193,6 +333,34 @@ mod tests {
         assert_eq!(v["fault"], "following_error");
         assert_eq!(v["fault_joint"], 2);
         assert_eq!(v["limits"]["jerk"].as_array().unwrap().len(), 6);
+    }
+
+    #[test]
+    fn track_lines_have_exactly_the_contract_keys() {
+        let m = MarkerRecord {
+            frame: 1,
+            cycle: 40,
+            time_s: 0.04,
+            found: false,
+            u: None,
+            v: None,
+            status: "occluded".into(),
+            pixels: None,
+            width: 800,
+            height: 600,
+            scene_revision: 1,
+        };
+        let v = track_line(&m);
+        let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        assert_eq!(
+            keys,
+            [
+                "cycle", "found", "frame", "pixels", "status", "time_s", "u", "v"
+            ]
+        );
+        assert_eq!(v["u"], Value::Null);
+        assert_eq!(v["found"], false);
     }
 
     #[test]

@@ -1,12 +1,17 @@
 //! `mimic`, the operator CLI: see `mimic --help` and [`cli`].
 
+mod camera;
 mod cli;
 mod demo;
 mod json;
 mod link;
 mod motion;
 mod output;
+mod record;
+mod replay;
+mod scene;
 mod status;
+mod track;
 mod watch;
 
 use std::io::Write;
@@ -15,7 +20,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use mimic_shm_types::CommandKind;
 
-use crate::cli::{Cli, Command};
+use crate::cli::{CameraCommand, Cli, Command, PlotArgs, SceneCommand};
 use crate::output::Exit;
 
 fn main() -> ExitCode {
@@ -55,5 +60,36 @@ fn run(cli: &Cli) -> anyhow::Result<Exit> {
         Command::Estop(args) => motion::run_simple(prefix, CommandKind::Estop, args),
         Command::Reset(args) => motion::run_simple(prefix, CommandKind::Reset, args),
         Command::Demo(args) => demo::run(cli.prefix.as_deref(), args),
+        Command::Record(args) => record::run(prefix, args),
+        Command::Replay(args) => replay::run(args),
+        Command::Plot(args) => plot(args),
+        Command::Camera(args) => match &args.command {
+            CameraCommand::Snapshot(a) => camera::run_snapshot(prefix, a),
+        },
+        Command::Track(args) => track::run(prefix, args),
+        Command::Scene(args) => match &args.command {
+            SceneCommand::List(a) => scene::run_list(prefix, a),
+            SceneCommand::AddObstacle(a) => scene::run_add(prefix, a),
+            SceneCommand::RemoveObstacle(a) => scene::run_remove(prefix, a),
+        },
     }
+}
+
+/// Runs `plot`.
+fn plot(args: &PlotArgs) -> anyhow::Result<Exit> {
+    let rec = replay::read(&args.file)?;
+    mimic_tools::plot::plot(&rec, &args.out, args.width, args.height)?;
+    let mut out = output::Out::new();
+    out.line(&format!(
+        "drew {} ({} x {} px) from {}: {} states, {} marker observations, {} scene revisions",
+        args.out.display(),
+        args.width,
+        args.height,
+        args.file.display(),
+        rec.states.len(),
+        rec.markers.len(),
+        rec.scenes.len()
+    ))?;
+    out.flush()?;
+    Ok(Exit::Success)
 }

@@ -13,6 +13,10 @@ pub enum Exit {
     Rejected,
     /// The motion was aborted: 3.
     Aborted,
+    /// A check failed (`replay --verify` diverged); the report is printed: 1.
+    Failed,
+    /// A recording lost data: 4.
+    DataLost,
 }
 
 impl Exit {
@@ -22,6 +26,8 @@ impl Exit {
             Exit::Success => 0,
             Exit::Rejected => 2,
             Exit::Aborted => 3,
+            Exit::Failed => 1,
+            Exit::DataLost => 4,
         })
     }
 }
