@@ -111,6 +111,19 @@ impl<T: core::fmt::Debug + Copy + ZeroCopySend + 'static> Latest<T> {
         })
     }
 
+    /// The newest sample received since the last call, if any; never waits.
+    pub fn try_latest(&mut self) -> Result<Option<T>, ClientError> {
+        let mut newest = None;
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| ClientError::Ipc(format!("receiving: {e:?}")))?
+        {
+            newest = Some(*sample.payload());
+        }
+        Ok(newest)
+    }
+
     /// The newest sample, waiting up to `timeout` for one (the daemon hands
     /// its kept sample to a new subscriber within about 50 ms).
     pub fn wait(

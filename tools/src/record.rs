@@ -383,11 +383,10 @@ fn poll_latest<T: core::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend>(
     latest: &mut Latest<T>,
     what: &'static str,
 ) -> Result<Option<T>, ClientError> {
-    match latest.wait(Duration::ZERO, what, || true) {
-        Ok(v) => Ok(Some(v)),
-        Err(ClientError::Timeout { .. }) => Ok(None),
-        Err(e) => Err(e),
-    }
+    latest.try_latest().map_err(|e| match e {
+        ClientError::Ipc(cause) => ClientError::Ipc(format!("{what}: {cause}")),
+        other => other,
+    })
 }
 
 /// Runs `record`.
