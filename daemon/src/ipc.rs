@@ -13,7 +13,7 @@
 //! | `<p>/config`         | publish-subscribe | publisher   | history 1: the effective configuration    |
 //! | `<p>/journal/state`, `/journal/events`, `/journal/commands` | publish-subscribe | publisher | no overflow: see [`JournalPolicy`] |
 //!
-//! The camera's `<p>/camera` is opened by the camera thread ([`CameraPort`]).
+//! The camera's `<p>/camera` is opened by the camera thread ([`crate::camera`]).
 //!
 //! Everything per cycle ([`DaemonPorts::serve_commands`], [`DaemonPorts::publish_state`],
 //! [`DaemonPorts::publish_event`]) is non-blocking, never panics and reports failures

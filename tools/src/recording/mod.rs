@@ -8,10 +8,10 @@
 //!
 //! | topic | schema | one message per |
 //! |---|---|---|
-//! | `/mimic/state` | `mimic.StateSample` | control cycle ([`StateSample`]) |
-//! | `/mimic/commands` | `mimic.CommandRecord` | command the loop handled ([`CommandRecord`]) |
-//! | `/mimic/goal_events` | `mimic.GoalEvent` | goal started, finished, aborted ([`GoalEvent`]) |
-//! | `/mimic/scene` | `mimic.SceneSample` | scene revision ([`SceneSample`]) |
+//! | `/mimic/state` | `mimic.StateSample` | control cycle ([`mimic_shm_types::StateSample`]) |
+//! | `/mimic/commands` | `mimic.CommandRecord` | command the loop handled ([`mimic_shm_types::CommandRecord`]) |
+//! | `/mimic/goal_events` | `mimic.GoalEvent` | goal started, finished, aborted ([`mimic_shm_types::GoalEvent`]) |
+//! | `/mimic/scene` | `mimic.SceneSample` | scene revision ([`mimic_shm_types::SceneSample`]) |
 //! | `/mimic/markers` | `mimic.MarkerObservation` | camera frame: where the marker was seen ([`MarkerRecord`]) |
 //! | `/mimic/camera` | `foxglove.CompressedImage` | camera frame as PNG (only when recorded with images) |
 //!
