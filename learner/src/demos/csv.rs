@@ -1,0 +1,918 @@
+//! Readers and writers of the demonstration and constraint CSV files (format in
+//! the [module documentation](super)).
+
+use super::{ChainDemo, ConstraintTable, DemoError, DemoSet, Location, PointDemo};
+use nalgebra::Vector3;
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Read, Write};
+use std::path::Path;
+
+const POINTS_HEADER: &str = "demo,t,x,y[,z]";
+const CHAINS_HEADER: &str = "demo,t,joint,x,y,z";
+const CONSTRAINTS_HEADER: &str = "demo,<name>,<name>...";
+
+/// How to read a demonstrations file.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ReadOptions {
+    /// Frame rate, frames per second, for demos whose times are `NaN`; `None`
+    /// makes such demos an error ([`DemoError::NoFrameRate`]).
+    pub fps: Option<f64>,
+}
+
+impl ReadOptions {
+    /// Options with frame rate `fps`.
+    pub fn with_fps(fps: f64) -> Self {
+        Self { fps: Some(fps) }
+    }
+
+    fn checked_fps(&self) -> Result<Option<f64>, DemoError> {
+        match self.fps {
+            Some(fps) if !(fps.is_finite() && fps > 0.0) => Err(DemoError::BadFrameRate { fps }),
+            other => Ok(other),
+        }
+    }
+}
+
+// ---------------------------------------------------------------- tokenising
+
+/// Lines of a CSV input with their 1-based numbers, comments and blank lines
+/// skipped.
+struct Records<R> {
+    input: R,
+    file: String,
+    line: usize,
+    buf: String,
+}
+
+impl<R: BufRead> Records<R> {
+    fn new(input: R, file: &str) -> Self {
+        Self {
+            input,
+            file: file.to_owned(),
+            line: 0,
+            buf: String::new(),
+        }
+    }
+
+    /// The next non-comment line's number and text.
+    fn next_line(&mut self) -> Result<Option<(usize, &str)>, DemoError> {
+        loop {
+            self.buf.clear();
+            let n = self
+                .input
+                .read_line(&mut self.buf)
+                .map_err(|source| DemoError::Io {
+                    file: self.file.clone(),
+                    source,
+                })?;
+            if n == 0 {
+                return Ok(None);
+            }
+            self.line += 1;
+            let first = self.buf.trim_start();
+            if !(first.is_empty() || first.starts_with('#')) {
+                break;
+            }
+        }
+        Ok(Some((self.line, self.buf.trim_end_matches(['\n', '\r']))))
+    }
+
+    fn at(&self, line: usize, column: usize, names: &[String]) -> Location {
+        at(&self.file, line, column, names)
+    }
+}
+
+fn at(file: &str, line: usize, column: usize, names: &[String]) -> Location {
+    Location {
+        file: file.to_owned(),
+        line,
+        column,
+        name: if column == 0 {
+            String::new()
+        } else {
+            names
+                .get(column - 1)
+                .cloned()
+                .unwrap_or_else(|| format!("#{column}"))
+        },
+    }
+}
+
+/// Splits one line into fields: `"`-quoted fields (with `""` for a quote) or
+/// unquoted ones, spaces around unquoted text trimmed. `Err(column)` (1-based)
+/// for a malformed quoted field.
+fn split(line: &str) -> Result<Vec<String>, usize> {
+    let mut fields = Vec::new();
+    let mut chars = line.chars().peekable();
+    loop {
+        let column = fields.len() + 1;
+        while chars.peek().is_some_and(|c| *c == ' ' || *c == '\t') {
+            chars.next();
+        }
+        let mut field = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            let mut closed = false;
+            while let Some(c) = chars.next() {
+                if c == '"' {
+                    if chars.peek() == Some(&'"') {
+                        chars.next();
+                        field.push('"');
+                    } else {
+                        closed = true;
+                        break;
+                    }
+                } else {
+                    field.push(c);
+                }
+            }
+            if !closed {
+                return Err(column);
+            }
+            while chars.peek().is_some_and(|c| *c == ' ' || *c == '\t') {
+                chars.next();
+            }
+            match chars.next() {
+                None => {
+                    fields.push(field);
+                    return Ok(fields);
+                }
+                Some(',') => fields.push(field),
+                Some(_) => return Err(column),
+            }
+        } else {
+            let mut ended = true;
+            for c in chars.by_ref() {
+                if c == ',' {
+                    ended = false;
+                    break;
+                }
+                if c == '"' {
+                    return Err(column);
+                }
+                field.push(c);
+            }
+            fields.push(field.trim_end().to_owned());
+            if ended {
+                return Ok(fields);
+            }
+        }
+    }
+}
+
+/// The fields of line `line`, checked to number `names.len()`.
+fn fields(file: &str, line: usize, text: &str, names: &[String]) -> Result<Vec<String>, DemoError> {
+    let f = split(text).map_err(|column| DemoError::BadQuote {
+        at: at(file, line, column, names),
+    })?;
+    if f.len() != names.len() {
+        return Err(DemoError::FieldCount {
+            at: at(file, line, 0, names),
+            expected: names.len(),
+            got: f.len(),
+        });
+    }
+    Ok(f)
+}
+
+fn number(text: &str, at: impl FnOnce() -> Location) -> Result<f64, DemoError> {
+    text.parse::<f64>().map_err(|_| DemoError::BadNumber {
+        at: at(),
+        value: text.to_owned(),
+    })
+}
+
+fn finite(text: &str, at: impl Fn() -> Location) -> Result<f64, DemoError> {
+    let v = number(text, &at)?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(DemoError::NotFinite { at: at(), value: v })
+    }
+}
+
+// ---------------------------------------------------------------- headers
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Col {
+    Demo,
+    Frame,
+    T,
+    Joint,
+    X,
+    Y,
+    Z,
+}
+
+/// Column positions (0-based) of a points or chains header.
+#[derive(Debug)]
+struct Header {
+    names: Vec<String>,
+    demo: usize,
+    frame: Option<usize>,
+    t: usize,
+    joint: Option<usize>,
+    xyz: [Option<usize>; 3],
+}
+
+fn parse_header(file: &str, line: usize, text: &str, chains: bool) -> Result<Header, DemoError> {
+    let expected = if chains { CHAINS_HEADER } else { POINTS_HEADER };
+    let raw = split(text).map_err(|column| DemoError::BadQuote {
+        at: at(file, line, column, &[]),
+    })?;
+    let names: Vec<String> = raw;
+    let mut seen: Vec<(Col, usize)> = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let col = match name.as_str() {
+            "demo" | "clip" => Col::Demo,
+            "frame" => Col::Frame,
+            "t" => Col::T,
+            "joint" if chains => Col::Joint,
+            "x" => Col::X,
+            "y" => Col::Y,
+            "z" => Col::Z,
+            _ => {
+                return Err(DemoError::UnknownColumn {
+                    at: at(file, line, k + 1, &names),
+                    expected,
+                });
+            }
+        };
+        if let Some(&(_, first)) = seen.iter().find(|(c, _)| *c == col) {
+            return Err(DemoError::DuplicateColumn {
+                at: at(file, line, k + 1, &names),
+                first: first + 1,
+            });
+        }
+        seen.push((col, k));
+    }
+    let find = |c: Col| seen.iter().find(|(s, _)| *s == c).map(|&(_, k)| k);
+    let need = |c: Col, column: &'static str| {
+        find(c).ok_or_else(|| DemoError::MissingColumn {
+            at: at(file, line, 0, &names),
+            column,
+            expected,
+        })
+    };
+    let demo = need(Col::Demo, "demo")?;
+    let t = need(Col::T, "t")?;
+    let joint = if chains {
+        Some(need(Col::Joint, "joint")?)
+    } else {
+        None
+    };
+    let x = need(Col::X, "x")?;
+    let y = need(Col::Y, "y")?;
+    let z = if chains {
+        Some(need(Col::Z, "z")?)
+    } else {
+        find(Col::Z)
+    };
+    Ok(Header {
+        frame: find(Col::Frame),
+        names,
+        demo,
+        t,
+        joint,
+        xyz: [Some(x), Some(y), z],
+    })
+}
+
+// ---------------------------------------------------------------- rows and grouping
+
+/// One data row of a points or chains file.
+struct Row {
+    line: usize,
+    demo: String,
+    frame: Option<u64>,
+    t: f64,
+    joint: Option<String>,
+    p: Vector3<f64>,
+}
+
+fn parse_row(file: &str, line: usize, text: &str, h: &Header) -> Result<Row, DemoError> {
+    let f = fields(file, line, text, &h.names)?;
+    let loc = |k: usize| at(file, line, k + 1, &h.names);
+    let demo = f[h.demo].clone();
+    if demo.is_empty() {
+        return Err(DemoError::EmptyField { at: loc(h.demo) });
+    }
+    let frame = match h.frame {
+        None => None,
+        Some(k) => Some(f[k].parse::<u64>().map_err(|_| DemoError::BadFrame {
+            at: loc(k),
+            value: f[k].clone(),
+        })?),
+    };
+    let t = if f[h.t].is_empty() {
+        f64::NAN
+    } else {
+        let v = number(&f[h.t], || loc(h.t))?;
+        if v.is_infinite() {
+            return Err(DemoError::NotFinite {
+                at: loc(h.t),
+                value: v,
+            });
+        }
+        v
+    };
+    let joint = match h.joint {
+        None => None,
+        Some(k) => {
+            if f[k].is_empty() {
+                return Err(DemoError::EmptyField { at: loc(k) });
+            }
+            Some(f[k].clone())
+        }
+    };
+    let mut p = Vector3::zeros();
+    for (axis, col) in h.xyz.iter().enumerate() {
+        if let Some(k) = *col {
+            p[axis] = finite(&f[k], || loc(k))?;
+        }
+    }
+    Ok(Row {
+        line,
+        demo,
+        frame,
+        t,
+        joint,
+        p,
+    })
+}
+
+/// A frame being collected: its first line, key and rows (joint, position, line).
+struct RawFrame {
+    line: usize,
+    frame: Option<u64>,
+    t: f64,
+    rows: Vec<(String, Vector3<f64>, usize)>,
+}
+
+/// A demo being collected.
+struct RawDemo {
+    id: String,
+    line: usize,
+    frames: Vec<RawFrame>,
+}
+
+/// Groups rows into demos and frames, enforcing contiguity; `chains` selects the
+/// frame rule (points: one row = one frame).
+struct Grouper<'a> {
+    file: &'a str,
+    header: &'a Header,
+    chains: bool,
+    done: HashMap<String, usize>,
+    current: Option<RawDemo>,
+}
+
+impl<'a> Grouper<'a> {
+    fn push(&mut self, row: Row) -> Result<Option<RawDemo>, DemoError> {
+        let loc = |k: usize| at(self.file, row.line, k + 1, &self.header.names);
+        let mut finished = None;
+        if self.current.as_ref().is_some_and(|d| d.id != row.demo)
+            && let Some(d) = self.current.take()
+        {
+            self.done.insert(d.id.clone(), d.line);
+            finished = Some(d);
+        }
+        if let Some(&first_line) = self.done.get(&row.demo) {
+            return Err(DemoError::NotContiguous {
+                at: loc(self.header.demo),
+                demo: row.demo,
+                first_line,
+            });
+        }
+        let demo = self.current.get_or_insert_with(|| RawDemo {
+            id: row.demo.clone(),
+            line: row.line,
+            frames: Vec::new(),
+        });
+        let joint = row.joint.unwrap_or_default();
+        let new_frame = match demo.frames.last() {
+            None => true,
+            Some(_) if !self.chains => true,
+            Some(last) => match (row.frame, last.frame) {
+                (Some(a), Some(b)) => a != b,
+                _ if !(row.t.is_nan() && last.t.is_nan()) => row.t.to_bits() != last.t.to_bits(),
+                _ => last.rows.iter().any(|(j, _, _)| *j == joint),
+            },
+        };
+        if new_frame {
+            demo.frames.push(RawFrame {
+                line: row.line,
+                frame: row.frame,
+                t: row.t,
+                rows: Vec::new(),
+            });
+        }
+        if let Some(frame) = demo.frames.last_mut() {
+            if self.chains && frame.rows.iter().any(|(j, _, _)| *j == joint) {
+                return Err(DemoError::DuplicateJoint {
+                    at: loc(self.header.joint.unwrap_or(0)),
+                    demo: demo.id.clone(),
+                    joint,
+                    frame_line: frame.line,
+                });
+            }
+            frame.rows.push((joint, row.p, row.line));
+        }
+        Ok(finished)
+    }
+}
+
+/// Resolves a demo's frame times: given ones, or frame (or index) over `fps`.
+fn resolve_times(
+    file: &str,
+    h: &Header,
+    d: &RawDemo,
+    fps: Option<f64>,
+) -> Result<Vec<f64>, DemoError> {
+    let loc = |line: usize, k: usize| at(file, line, k + 1, &h.names);
+    let nan = d.frames.first().is_some_and(|f| f.t.is_nan());
+    if let Some(f) = d.frames.iter().find(|f| f.t.is_nan() != nan) {
+        return Err(DemoError::MixedTimes {
+            at: loc(f.line, h.t),
+            demo: d.id.clone(),
+            first_kind: if nan { "is NaN" } else { "has a time" },
+        });
+    }
+    if let Some(k) = h.frame {
+        for w in d.frames.windows(2) {
+            if let (Some(a), Some(b)) = (w[0].frame, w[1].frame)
+                && b <= a
+            {
+                return Err(DemoError::NotIncreasing {
+                    at: loc(w[1].line, k),
+                    demo: d.id.clone(),
+                    previous: a as f64,
+                    value: b as f64,
+                });
+            }
+        }
+    }
+    let t: Vec<f64> = if nan {
+        let Some(fps) = fps else {
+            return Err(DemoError::NoFrameRate {
+                at: loc(d.line, h.t),
+                demo: d.id.clone(),
+            });
+        };
+        d.frames
+            .iter()
+            .enumerate()
+            .map(|(i, f)| f.frame.map_or(i as f64, |n| n as f64) / fps)
+            .collect()
+    } else {
+        d.frames.iter().map(|f| f.t).collect()
+    };
+    for (k, w) in t.windows(2).enumerate() {
+        if !(w[1] > w[0]) {
+            return Err(DemoError::NotIncreasing {
+                at: loc(d.frames[k + 1].line, h.t),
+                demo: d.id.clone(),
+                previous: w[0],
+                value: w[1],
+            });
+        }
+    }
+    Ok(t)
+}
+
+fn finish_points(
+    file: &str,
+    h: &Header,
+    d: RawDemo,
+    fps: Option<f64>,
+) -> Result<PointDemo, DemoError> {
+    let t = resolve_times(file, h, &d, fps)?;
+    Ok(PointDemo {
+        id: d.id,
+        dim: if h.xyz[2].is_some() { 3 } else { 2 },
+        t,
+        points: d
+            .frames
+            .iter()
+            .filter_map(|f| f.rows.first().map(|r| r.1))
+            .collect(),
+    })
+}
+
+fn finish_chain(
+    file: &str,
+    h: &Header,
+    d: RawDemo,
+    fps: Option<f64>,
+) -> Result<ChainDemo, DemoError> {
+    let t = resolve_times(file, h, &d, fps)?;
+    let jcol = h.joint.unwrap_or(0);
+    let joints: Vec<String> = d
+        .frames
+        .first()
+        .map(|f| f.rows.iter().map(|r| r.0.clone()).collect())
+        .unwrap_or_default();
+    let mut frames = Vec::with_capacity(d.frames.len());
+    for f in &d.frames {
+        let mut positions = vec![None; joints.len()];
+        for (joint, p, line) in &f.rows {
+            let Some(j) = joints.iter().position(|n| n == joint) else {
+                return Err(DemoError::UnknownJoint {
+                    at: at(file, *line, jcol + 1, &h.names),
+                    demo: d.id.clone(),
+                    joint: joint.clone(),
+                    known: joints.join(","),
+                });
+            };
+            positions[j] = Some(*p);
+        }
+        let mut frame = Vec::with_capacity(joints.len());
+        for (j, p) in positions.into_iter().enumerate() {
+            match p {
+                Some(p) => frame.push(p),
+                None => {
+                    return Err(DemoError::MissingJoint {
+                        at: at(file, f.line, jcol + 1, &h.names),
+                        demo: d.id.clone(),
+                        joint: joints[j].clone(),
+                    });
+                }
+            }
+        }
+        frames.push(frame);
+    }
+    Ok(ChainDemo {
+        id: d.id,
+        joints,
+        t,
+        frames,
+    })
+}
+
+/// Reads a whole points or chains file.
+fn read_kind<R: BufRead, T>(
+    input: R,
+    file: &str,
+    opts: &ReadOptions,
+    chains: bool,
+    finish: fn(&str, &Header, RawDemo, Option<f64>) -> Result<T, DemoError>,
+) -> Result<Vec<T>, DemoError> {
+    let fps = opts.checked_fps()?;
+    let mut rec = Records::new(input, file);
+    let Some((line, text)) = rec.next_line()? else {
+        return Err(DemoError::NoHeader {
+            file: file.to_owned(),
+            expected: if chains { CHAINS_HEADER } else { POINTS_HEADER },
+        });
+    };
+    let header = parse_header(file, line, text, chains)?;
+    let mut g = Grouper {
+        file,
+        header: &header,
+        chains,
+        done: HashMap::new(),
+        current: None,
+    };
+    let mut out = Vec::new();
+    while let Some((line, text)) = rec.next_line()? {
+        let row = parse_row(file, line, text, &header)?;
+        if let Some(d) = g.push(row)? {
+            out.push(finish(file, &header, d, fps)?);
+        }
+    }
+    match g.current.take() {
+        Some(d) => out.push(finish(file, &header, d, fps)?),
+        None => {
+            return Err(DemoError::NoRows {
+                file: file.to_owned(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Reads point demos (`demo,t,x,y[,z]`) from `input`; `file` names it in errors.
+pub fn read_points<R: BufRead>(
+    input: R,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<Vec<PointDemo>, DemoError> {
+    read_kind(input, file, opts, false, finish_points)
+}
+
+/// Reads chain demos (`demo,t,joint,x,y,z`) from `input`; `file` names it in
+/// errors.
+pub fn read_chains<R: BufRead>(
+    input: R,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<Vec<ChainDemo>, DemoError> {
+    read_kind(input, file, opts, true, finish_chain)
+}
+
+/// Reads either kind: a header with a `joint` column makes a chains file.
+pub fn read_demos<R: Read>(
+    mut input: R,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<DemoSet, DemoError> {
+    let mut text = String::new();
+    input
+        .read_to_string(&mut text)
+        .map_err(|source| DemoError::Io {
+            file: file.to_owned(),
+            source,
+        })?;
+    let mut rec = Records::new(text.as_bytes(), file);
+    let chains = match rec.next_line()? {
+        Some((_, header)) => split(header).is_ok_and(|h| h.iter().any(|c| c == "joint")),
+        None => false,
+    };
+    if chains {
+        read_chains(text.as_bytes(), file, opts).map(DemoSet::Chains)
+    } else {
+        read_points(text.as_bytes(), file, opts).map(DemoSet::Points)
+    }
+}
+
+fn open(path: &Path) -> Result<BufReader<File>, DemoError> {
+    File::open(path)
+        .map(BufReader::new)
+        .map_err(|source| DemoError::Io {
+            file: path.display().to_string(),
+            source,
+        })
+}
+
+/// Reads the point demos of file `path`.
+pub fn read_points_csv(path: &Path, opts: &ReadOptions) -> Result<Vec<PointDemo>, DemoError> {
+    read_points(open(path)?, &path.display().to_string(), opts)
+}
+
+/// Reads the chain demos of file `path`.
+pub fn read_chains_csv(path: &Path, opts: &ReadOptions) -> Result<Vec<ChainDemo>, DemoError> {
+    read_chains(open(path)?, &path.display().to_string(), opts)
+}
+
+/// Reads file `path` as points or chains, by its header (see [`read_demos`]).
+pub fn read_demos_csv(path: &Path, opts: &ReadOptions) -> Result<DemoSet, DemoError> {
+    read_demos(open(path)?, &path.display().to_string(), opts)
+}
+
+/// Reads a constraints table (`demo,<name>,<name>…`, `demo` may be `clip`) from
+/// `input`; `file` names it in errors and becomes [`ConstraintTable::source`].
+/// Names must be distinct and non-empty, values finite, demos distinct.
+pub fn read_constraints<R: BufRead>(input: R, file: &str) -> Result<ConstraintTable, DemoError> {
+    let mut rec = Records::new(input, file);
+    let Some((line, text)) = rec.next_line()? else {
+        return Err(DemoError::NoHeader {
+            file: file.to_owned(),
+            expected: CONSTRAINTS_HEADER,
+        });
+    };
+    let names = split(text).map_err(|column| DemoError::BadQuote {
+        at: at(file, line, column, &[]),
+    })?;
+    if names.first().is_none_or(|n| n != "demo" && n != "clip") {
+        return Err(DemoError::MissingColumn {
+            at: at(file, line, 0, &names),
+            column: "demo",
+            expected: CONSTRAINTS_HEADER,
+        });
+    }
+    if names.len() < 2 {
+        return Err(DemoError::NoConstraintColumns {
+            at: at(file, line, 0, &names),
+        });
+    }
+    for (k, n) in names.iter().enumerate().skip(1) {
+        if n.is_empty() {
+            return Err(DemoError::EmptyField {
+                at: at(file, line, k + 1, &names),
+            });
+        }
+        let first = if n == "demo" || n == "clip" {
+            Some(0)
+        } else {
+            names[..k].iter().position(|m| m == n)
+        };
+        if let Some(first) = first {
+            return Err(DemoError::DuplicateColumn {
+                at: at(file, line, k + 1, &names),
+                first: first + 1,
+            });
+        }
+    }
+    let mut table = ConstraintTable {
+        names: names[1..].to_vec(),
+        ids: Vec::new(),
+        values: Vec::new(),
+        source: file.to_owned(),
+    };
+    let mut lines: HashMap<String, usize> = HashMap::new();
+    while let Some((line, text)) = rec.next_line()? {
+        let f = fields(file, line, text, &names)?;
+        let id = f[0].clone();
+        if id.is_empty() {
+            return Err(DemoError::EmptyField {
+                at: rec.at(line, 1, &names),
+            });
+        }
+        if let Some(&first_line) = lines.get(&id) {
+            return Err(DemoError::DuplicateDemo {
+                at: rec.at(line, 1, &names),
+                demo: id,
+                first_line,
+            });
+        }
+        let values = f[1..]
+            .iter()
+            .enumerate()
+            .map(|(k, v)| finite(v, || at(file, line, k + 2, &names)))
+            .collect::<Result<Vec<_>, _>>()?;
+        lines.insert(id.clone(), line);
+        table.ids.push(id);
+        table.values.push(values);
+    }
+    if table.ids.is_empty() {
+        return Err(DemoError::NoRows {
+            file: file.to_owned(),
+        });
+    }
+    Ok(table)
+}
+
+/// Reads the constraints table of file `path`.
+pub fn read_constraints_csv(path: &Path) -> Result<ConstraintTable, DemoError> {
+    read_constraints(open(path)?, &path.display().to_string())
+}
+
+// ---------------------------------------------------------------- writing
+
+/// A field as CSV: quoted when it holds a separator, a quote, a line break,
+/// leading or trailing spaces, or starts with `#`.
+fn quote(field: &str) -> String {
+    let needs = field.contains([',', '"', '\n', '\r'])
+        || field.starts_with('#')
+        || field.starts_with([' ', '\t'])
+        || field.ends_with([' ', '\t']);
+    if needs {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_owned()
+    }
+}
+
+fn io(file: &str) -> impl Fn(std::io::Error) -> DemoError + '_ {
+    move |source| DemoError::Io {
+        file: file.to_owned(),
+        source,
+    }
+}
+
+fn write_comments<W: Write>(out: &mut W, file: &str, comments: &[&str]) -> Result<(), DemoError> {
+    for c in comments {
+        for line in c.lines() {
+            writeln!(out, "# {line}").map_err(io(file))?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes point demos as `demo,t,x,y` (all 2D) or `demo,t,x,y,z` (all 3D), each
+/// line of `comments` first as a `# ` comment. Every demo is validated first; a
+/// mix of dimensions is an error. Numbers are written so that they read back
+/// bit-exactly.
+pub fn write_points<W: Write>(
+    mut out: W,
+    file: &str,
+    demos: &[PointDemo],
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    let dim = demos.first().map_or(2, |d| d.dim);
+    for d in demos {
+        d.validate()?;
+        if d.dim != dim {
+            return Err(DemoError::BadDemo {
+                demo: d.id.clone(),
+                problem: format!("is {}D in a file of {dim}D demos", d.dim),
+            });
+        }
+    }
+    write_comments(&mut out, file, comments)?;
+    let header = if dim == 3 {
+        "demo,t,x,y,z"
+    } else {
+        "demo,t,x,y"
+    };
+    writeln!(out, "{header}").map_err(io(file))?;
+    for d in demos {
+        let id = quote(&d.id);
+        for (t, p) in d.t.iter().zip(&d.points) {
+            if dim == 3 {
+                writeln!(out, "{id},{t},{},{},{}", p.x, p.y, p.z)
+            } else {
+                writeln!(out, "{id},{t},{},{}", p.x, p.y)
+            }
+            .map_err(io(file))?;
+        }
+    }
+    out.flush().map_err(io(file))
+}
+
+/// Writes chain demos as `demo,t,joint,x,y,z`, one row per frame and joint in
+/// [`ChainDemo::joints`] order, each line of `comments` first as a `# ` comment.
+/// Every demo is validated first.
+pub fn write_chains<W: Write>(
+    mut out: W,
+    file: &str,
+    demos: &[ChainDemo],
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    for d in demos {
+        d.validate()?;
+    }
+    write_comments(&mut out, file, comments)?;
+    writeln!(out, "demo,t,joint,x,y,z").map_err(io(file))?;
+    for d in demos {
+        let id = quote(&d.id);
+        let joints: Vec<String> = d.joints.iter().map(|j| quote(j)).collect();
+        for (t, frame) in d.t.iter().zip(&d.frames) {
+            for (j, p) in joints.iter().zip(frame) {
+                writeln!(out, "{id},{t},{j},{},{},{}", p.x, p.y, p.z).map_err(io(file))?;
+            }
+        }
+    }
+    out.flush().map_err(io(file))
+}
+
+/// Writes a constraints table as `demo,<name>,…`, comments first.
+pub fn write_constraints<W: Write>(
+    mut out: W,
+    file: &str,
+    table: &ConstraintTable,
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    for (id, v) in table.ids.iter().zip(&table.values) {
+        if v.len() != table.names.len() || !v.iter().all(|x| x.is_finite()) {
+            return Err(DemoError::BadDemo {
+                demo: id.clone(),
+                problem: format!(
+                    "constraints {v:?} are not {} finite numbers",
+                    table.names.len()
+                ),
+            });
+        }
+    }
+    write_comments(&mut out, file, comments)?;
+    let header: Vec<String> = std::iter::once("demo".to_owned())
+        .chain(table.names.iter().map(|n| quote(n)))
+        .collect();
+    writeln!(out, "{}", header.join(",")).map_err(io(file))?;
+    for (id, v) in table.ids.iter().zip(&table.values) {
+        let row: Vec<String> = std::iter::once(quote(id))
+            .chain(v.iter().map(|x| x.to_string()))
+            .collect();
+        writeln!(out, "{}", row.join(",")).map_err(io(file))?;
+    }
+    out.flush().map_err(io(file))
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>, DemoError> {
+    File::create(path)
+        .map(BufWriter::new)
+        .map_err(|source| DemoError::Io {
+            file: path.display().to_string(),
+            source,
+        })
+}
+
+/// [`write_points`] to file `path` (created or truncated).
+pub fn write_points_csv(
+    path: &Path,
+    demos: &[PointDemo],
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    write_points(create(path)?, &path.display().to_string(), demos, comments)
+}
+
+/// [`write_chains`] to file `path` (created or truncated).
+pub fn write_chains_csv(
+    path: &Path,
+    demos: &[ChainDemo],
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    write_chains(create(path)?, &path.display().to_string(), demos, comments)
+}
+
+/// [`write_constraints`] to file `path` (created or truncated).
+pub fn write_constraints_csv(
+    path: &Path,
+    table: &ConstraintTable,
+    comments: &[&str],
+) -> Result<(), DemoError> {
+    write_constraints(create(path)?, &path.display().to_string(), table, comments)
+}
+
+#[cfg(test)]
+mod tests;
