@@ -29,10 +29,12 @@ use mimic_sim::{
 use crate::bridge::{Bridge, Shutter};
 use crate::ipc::{IpcError, JournalPolicy, node_name, service_name};
 
-/// Frames a subscriber's buffer holds.
-pub const CAMERA_BUFFER: usize = 4;
-/// Subscribers the camera admits.
-pub const CAMERA_SUBSCRIBERS: usize = 4;
+/// Frames a subscriber's buffer holds: 320 ms at 25 Hz, the stall a reader may
+/// have under the real-time clock before it loses a frame.
+pub const CAMERA_BUFFER: usize = 8;
+/// Subscribers the camera admits (e.g. a recorder, a tracker and a learner).
+/// Shared memory grows with buffer x subscribers x frame (about 36 MB at 800x600).
+pub const CAMERA_SUBSCRIBERS: usize = 3;
 /// Name of the camera thread's iceoryx2 node.
 pub const CAMERA_NODE_NAME: &str = "mimicd-camera";
 /// Sleep of the camera thread when no exposure is waiting.

@@ -497,6 +497,7 @@ pub fn run(prefix: &str, args: &RecordArgs) -> anyhow::Result<Exit> {
         frames,
         losses: Losses::default(),
         warnings: Warnings::new(),
+        first_cycle: first.cycle,
         end_cycle: end,
         reached_end: false,
         frame_past_end: false,
@@ -579,6 +580,9 @@ struct Drain<'q> {
     frames: Queue<Box<Frame>>,
     losses: Losses,
     warnings: Warnings,
+    /// First recorded state's cycle: frames taken before it are not part of
+    /// the recording (the camera is subscribed a moment before the journal).
+    first_cycle: u64,
     end_cycle: u64,
     reached_end: bool,
     frame_past_end: bool,
@@ -631,6 +635,9 @@ impl Drain<'_> {
         let h = frame.header;
         if h.cycle >= self.end_cycle {
             self.frame_past_end = true;
+            return Ok(());
+        }
+        if h.cycle < self.first_cycle {
             return Ok(());
         }
         if let Some(loss) = self.losses.frame(h.frame) {
