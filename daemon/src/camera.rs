@@ -240,6 +240,39 @@ fn publish_point(
     }
 }
 
+/// The service of `<prefix>/camera` (opened or created). The IPC thread
+/// creates it together with the command service, so that a client that can
+/// connect can also subscribe to the camera; the camera thread opens it again
+/// for its publisher.
+pub(crate) type CameraService = publish_subscribe::PortFactory<ipc::Service, [u8], FrameHeader>;
+
+/// Opens or creates `<prefix>/camera` with the daemon's settings.
+pub(crate) fn camera_service(
+    node: &Node<ipc::Service>,
+    prefix: &str,
+) -> Result<CameraService, IpcError> {
+    let (text, name) =
+        service_name(prefix, services::CAMERA).map_err(|cause| IpcError::Service {
+            service: services::name(prefix, services::CAMERA),
+            cause,
+        })?;
+    node.service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .user_header::<FrameHeader>()
+        .max_publishers(1)
+        .max_subscribers(CAMERA_SUBSCRIBERS)
+        .subscriber_max_buffer_size(CAMERA_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(0)
+        .enable_safe_overflow(false)
+        .open_or_create()
+        .map_err(|e| IpcError::Incompatible {
+            service: text,
+            prefix: prefix.to_owned(),
+            cause: format!("{e:?}"),
+        })
+}
+
 type CameraPorts = (
     publish_subscribe::PortFactory<ipc::Service, [u8], FrameHeader>,
     FramePublisher,
@@ -263,23 +296,8 @@ fn open(
             node: CAMERA_NODE_NAME,
             cause,
         })?;
-    let (text, name) = service_name(prefix, services::CAMERA).map_err(service_error)?;
-    let service = node
-        .service_builder(&name)
-        .publish_subscribe::<[u8]>()
-        .user_header::<FrameHeader>()
-        .max_publishers(1)
-        .max_subscribers(CAMERA_SUBSCRIBERS)
-        .subscriber_max_buffer_size(CAMERA_BUFFER)
-        .subscriber_max_borrowed_samples(2)
-        .history_size(0)
-        .enable_safe_overflow(false)
-        .open_or_create()
-        .map_err(|e| IpcError::Incompatible {
-            service: text.clone(),
-            prefix: prefix.to_owned(),
-            cause: format!("{e:?}"),
-        })?;
+    let (text, _) = service_name(prefix, services::CAMERA).map_err(service_error)?;
+    let service = camera_service(&node, prefix)?;
     let frame_len = camera.width as usize * camera.height as usize * 3;
     let publisher = service
         .publisher_builder()

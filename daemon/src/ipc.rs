@@ -153,6 +153,9 @@ pub struct PortConfig {
     pub journal_buffer: usize,
     /// What the journal publishers do with a full subscriber.
     pub journal: JournalPolicy,
+    /// Whether the daemon has a camera: then `<p>/camera` is created with the
+    /// other services (the camera thread publishes on it).
+    pub camera: bool,
 }
 
 impl Default for PortConfig {
@@ -164,6 +167,7 @@ impl Default for PortConfig {
             event_buffer: 256,
             journal_buffer: 4096,
             journal: JournalPolicy::REALTIME,
+            camera: false,
         }
     }
 }
@@ -318,6 +322,7 @@ pub struct DaemonPorts {
     journal_state: Publisher<ipc::Service, StateSample, ()>,
     journal_events: Publisher<ipc::Service, GoalEvent, ()>,
     journal_commands: Publisher<ipc::Service, CommandRecord, ()>,
+    _camera: Option<crate::camera::CameraService>,
     counters: IpcCounters,
     prefix: String,
     // Declared last: dropped after every port.
@@ -389,6 +394,7 @@ impl DaemonPorts {
             event_buffer: config.event_buffer.max(1),
             journal_buffer: config.journal_buffer.max(1),
             journal: config.journal,
+            camera: config.camera,
         };
         let name = node_name(DAEMON_NODE_NAME).map_err(|cause| IpcError::Service {
             service: prefix.to_owned(),
@@ -415,7 +421,15 @@ impl DaemonPorts {
             );
         }
 
-        let (command_service, server) = open_command_server(&node, prefix, &config)?;
+        // A live daemon on the prefix: say so before touching its services.
+        if let Some(pid) = live_daemon_pid(prefix) {
+            return Err(IpcError::PrefixInUse {
+                prefix: prefix.to_owned(),
+                pid,
+            });
+        }
+        // Every other service first, the command server last: a client that
+        // can connect (which needs the command server) finds them all.
         let (state, events) = open_publishers(&node, prefix, &config)?;
         let wake = open_wake_notifier(&node, prefix, &config)?;
         let latest = |service: &'static str| PubSub {
@@ -455,12 +469,19 @@ impl DaemonPorts {
                 crate::bridge::IN_FLIGHT_CAPACITY * 4,
             ),
         )?;
+        let camera = if config.camera {
+            Some(crate::camera::camera_service(&node, prefix)?)
+        } else {
+            None
+        };
+        let (command_service, server) = open_command_server(&node, prefix, &config)?;
         Ok(DaemonPorts {
             server,
             command_service,
             state,
             events,
             wake,
+            _camera: camera,
             scene,
             config: config_port,
             journal_state,

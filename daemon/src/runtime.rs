@@ -255,6 +255,7 @@ fn journal_policy(config: &DaemonConfig) -> JournalPolicy {
 fn ipc_thread(config: &DaemonConfig, bridge: &Bridge, ready: Sender<Result<(), IpcError>>) {
     let port_config = PortConfig {
         journal: journal_policy(config),
+        camera: config.backend == BackendKind::Sim,
         ..PortConfig::default()
     };
     let mut ports = match DaemonPorts::open(&config.prefix, &port_config) {

@@ -116,9 +116,10 @@ fn build_binary(location: &BinaryLocation) -> Result<(), String> {
     }
 }
 
-/// The `mimicd` binary of this test executable's profile. The first call in
-/// a process runs `cargo build -p mimic-daemon --bin mimicd` with the same
-/// profile and target directory, so the daemon under test is never older
+/// The `mimicd` binary of this test executable's profile. If the binary is
+/// newer than every workspace source, it is used as it is; otherwise the first
+/// call in a process runs `cargo build -p mimic-daemon --bin mimicd` with the
+/// same profile and target directory, so the daemon under test is never older
 /// than its sources (cargo does nothing when it is up to date). If cargo
 /// cannot run (no sources, no toolchain) an existing binary is used with a
 /// warning; without one the error says how to build it.
@@ -139,8 +140,65 @@ pub fn mimic_binary() -> Result<PathBuf, HarnessError> {
         .map_err(HarnessError::Binary)
 }
 
+/// Newest modification time of the workspace's sources and manifests (the
+/// crates a binary can depend on), or `None` if one cannot be read.
+fn newest_source() -> Option<std::time::SystemTime> {
+    fn walk(dir: &Path, newest: &mut std::time::SystemTime) -> Option<()> {
+        for entry in std::fs::read_dir(dir).ok()? {
+            let entry = entry.ok()?;
+            let path = entry.path();
+            let meta = entry.metadata().ok()?;
+            if meta.is_dir() {
+                walk(&path, newest)?;
+            } else if path.extension().is_some_and(|e| e == "rs" || e == "toml") {
+                *newest = (*newest).max(meta.modified().ok()?);
+            }
+        }
+        Some(())
+    }
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
+    let mut newest = std::time::SystemTime::UNIX_EPOCH;
+    for file in ["Cargo.toml", "Cargo.lock"] {
+        newest = newest.max(
+            std::fs::metadata(workspace.join(file))
+                .ok()?
+                .modified()
+                .ok()?,
+        );
+    }
+    for krate in ["shm-types", "sim-backend", "daemon", "learner", "tools"] {
+        let dir = workspace.join(krate);
+        newest = newest.max(
+            std::fs::metadata(dir.join("Cargo.toml"))
+                .ok()?
+                .modified()
+                .ok()?,
+        );
+        walk(&dir.join("src"), &mut newest)?;
+    }
+    Some(newest)
+}
+
+/// Whether `binary` is newer than every source it could be built from. Then
+/// the harness uses it as it is: `cargo test --workspace` has just built it
+/// (for the integration tests of its own crate) with the workspace's unified
+/// features, and a `cargo build -p` of one package would resolve features
+/// differently and rebuild much of the dependency graph for nothing.
+fn fresh(binary: &Path) -> bool {
+    let Some(built) = std::fs::metadata(binary)
+        .ok()
+        .and_then(|m| m.modified().ok())
+    else {
+        return false;
+    };
+    newest_source().is_some_and(|newest| built >= newest)
+}
+
 fn built(package: &str, bin: &str) -> Result<PathBuf, String> {
     let location = locate_binary(package, bin).map_err(|e| e.to_string())?;
+    if fresh(&location.path) {
+        return Ok(location.path);
+    }
     match build_binary(&location) {
         Ok(()) if location.path.is_file() => Ok(location.path),
         Ok(()) => Err(format!(
