@@ -18,10 +18,14 @@
 //! - [`dcs`]: the Dynamic Cell Structure network (§2.4, eq. 5): a growing
 //!   normalised-RBF network on a graph of lateral connections, trained in batch
 //!   (seeded) or online with explicit insertion, optionally with local linear maps.
+//! - [`model`]: the human movement model end to end (§2.3-2.4): constraints →
+//!   DCS → PCA coefficients → shape → placed on a start and end; the mean-shape
+//!   and nearest-demo baselines, error measures and cross-validation.
 #![deny(missing_docs)]
 
 pub mod dcs;
 pub mod demos;
 pub mod human;
+pub mod model;
 pub mod perception;
 pub mod synth;

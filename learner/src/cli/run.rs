@@ -1,0 +1,543 @@
+//! What each subcommand of `mimic-learner` does.
+
+// `DemoError`s carry the offending file location by value, on the cold path of
+// reading a file; their size does not matter (as in `demos`).
+#![allow(clippy::result_large_err)]
+
+use std::collections::BTreeMap;
+use std::fmt::Display;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow};
+use mimic_learner::demos::{
+    self, ConstraintTable, DemoSet, PointDemo, ReadOptions, SegmentOptions,
+};
+use mimic_learner::human::{Components, ShapeOptions};
+use mimic_learner::model::eval::{self, CvReport};
+use mimic_learner::model::{
+    Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Trajectory,
+};
+use mimic_learner::synth::{self, MovementClass, SynthOptions};
+use nalgebra::Vector3;
+
+use crate::args::{
+    ClassArg, Cli, Command, CvArgs, DataArgs, EndpointsArg, EvalArgs, FitArgs, GenerateArgs,
+    KindArg, ModesArgs, SegmentArgs, SynthArgs,
+};
+
+/// An error and the exit code it maps to.
+#[derive(Debug)]
+pub struct Failure {
+    /// The exit code (see `EXIT_CODES`).
+    pub code: u8,
+    /// What went wrong.
+    pub error: anyhow::Error,
+}
+
+type Result<T> = std::result::Result<T, Failure>;
+
+/// Attaches an exit code to an error.
+trait Code<T> {
+    fn code(self, code: u8) -> Result<T>;
+}
+
+impl<T, E: Into<anyhow::Error>> Code<T> for std::result::Result<T, E> {
+    fn code(self, code: u8) -> Result<T> {
+        self.map_err(|e| Failure {
+            code,
+            error: e.into(),
+        })
+    }
+}
+
+const USAGE: u8 = 1;
+const INPUT: u8 = 2;
+const MODEL: u8 = 3;
+const OUTPUT: u8 = 4;
+
+fn usage(msg: impl Display) -> Failure {
+    Failure {
+        code: USAGE,
+        error: anyhow!("{msg}"),
+    }
+}
+
+/// Runs the command.
+pub fn run(cli: &Cli) -> Result<()> {
+    match &cli.command {
+        Command::Fit(a) => fit(a),
+        Command::Generate(a) => generate(a),
+        Command::Cv(a) => cv(a),
+        Command::Synth(a) => synth_cmd(a),
+        Command::Eval(a) => eval_cmd(a),
+        Command::Segment(a) => segment(a),
+        Command::Modes(a) => modes(a),
+    }
+}
+
+/// The comment lines at the top of a CSV file (without `#`).
+fn comments(path: &Path) -> Vec<String> {
+    let Ok(f) = std::fs::File::open(path) else {
+        return Vec::new();
+    };
+    BufReader::new(f)
+        .lines()
+        .map_while(std::result::Result::ok)
+        .take_while(|l| l.trim().is_empty() || l.starts_with('#'))
+        .filter_map(|l| l.strip_prefix('#').map(|s| s.trim().to_owned()))
+        .collect()
+}
+
+/// The SYNTHETIC label of a file, and its unit (`positions in X`).
+fn label(path: &Path) -> (Option<String>, Option<String>) {
+    let c = comments(path);
+    let synthetic = c.iter().find(|l| l.contains("SYNTHETIC")).cloned();
+    let unit = c.iter().find_map(|l| {
+        l.split("positions in ")
+            .nth(1)
+            .map(|u| u.split([',', ' ']).next().unwrap_or("").to_owned())
+            .filter(|u| !u.is_empty())
+    });
+    (synthetic, unit)
+}
+
+fn read_opts(fps: Option<f64>) -> Result<ReadOptions> {
+    match fps {
+        Some(f) if !(f > 0.0 && f.is_finite()) => {
+            Err(usage(format!("--fps {f} is not a positive frame rate")))
+        }
+        Some(f) => Ok(ReadOptions::with_fps(f)),
+        None => Ok(ReadOptions::default()),
+    }
+}
+
+fn parse_chain(spec: &str) -> Result<Vec<Vec<String>>> {
+    let branches: Vec<Vec<String>> = spec
+        .split('/')
+        .map(|b| b.split(',').map(|j| j.trim().to_owned()).collect())
+        .collect();
+    if branches.iter().flatten().any(String::is_empty) {
+        return Err(usage(format!(
+            "--chain `{spec}` has an empty joint name (expected e.g. shoulder,elbow,wrist)"
+        )));
+    }
+    Ok(branches)
+}
+
+/// Demos, constraints and fit options from the shared data flags.
+fn load(d: &DataArgs) -> Result<(DemoSet, Option<ConstraintTable>, FitOptions)> {
+    let set = demos::read_demos_csv(&d.demos, &read_opts(d.fps)?).code(INPUT)?;
+    if set.is_empty() {
+        return Err(Failure {
+            code: INPUT,
+            error: anyhow!("{} holds no demonstrations", d.demos.display()),
+        });
+    }
+    let chain = match &d.chain {
+        Some(s) => parse_chain(s)?,
+        None => Vec::new(),
+    };
+    let set = match (d.kind, set) {
+        (Some(KindArg::Points), DemoSet::Chains(c)) => {
+            // The track of the last joint of --chain (or the file's last).
+            let joint = chain
+                .iter()
+                .flatten()
+                .last()
+                .cloned()
+                .or_else(|| c.first().and_then(|c| c.joints.last().cloned()))
+                .unwrap_or_default();
+            let points = c
+                .iter()
+                .map(|c| {
+                    let j = c.joint_index(&joint)?;
+                    Ok(PointDemo {
+                        id: c.id.clone(),
+                        dim: 3,
+                        t: c.t.clone(),
+                        points: c.track(j),
+                    })
+                })
+                .collect::<std::result::Result<Vec<_>, demos::DemoError>>()
+                .code(INPUT)?;
+            DemoSet::Points(points)
+        }
+        (Some(KindArg::Chain), DemoSet::Points(_)) => {
+            return Err(usage(format!(
+                "--kind chain: {} is a points file (demo,t,x,y[,z]); a chain file has a joint column",
+                d.demos.display()
+            )));
+        }
+        (_, s) => s,
+    };
+    let constraints = match &d.constraints {
+        Some(p) => Some(demos::read_constraints_csv(p).code(INPUT)?),
+        None => None,
+    };
+    if !(d.explained > 0.0 && d.explained <= 1.0) {
+        return Err(usage(format!(
+            "--explained {} is not in (0, 1]",
+            d.explained
+        )));
+    }
+    if d.samples < 2 {
+        return Err(usage(format!("--samples {} is below 2", d.samples)));
+    }
+    if d.inner_folds < 2 {
+        return Err(usage(format!("--inner-folds {} is below 2", d.inner_folds)));
+    }
+    let (synthetic, unit) = label(&d.demos);
+    let opts = FitOptions {
+        shape: ShapeOptions {
+            samples: d.samples,
+            components: Components::Explained(d.explained),
+            ..ShapeOptions::default()
+        },
+        chain,
+        endpoints: match d.endpoints {
+            EndpointsArg::Auto => Endpoints::Auto,
+            EndpointsArg::Always => Endpoints::Always,
+            EndpointsArg::Never => Endpoints::Never,
+        },
+        inner_folds: d.inner_folds,
+        synthetic,
+        unit: d
+            .unit
+            .clone()
+            .or(unit)
+            .unwrap_or_else(|| "units".to_owned()),
+        ..FitOptions::default()
+    };
+    Ok((set, constraints, opts))
+}
+
+fn write_file(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text)
+        .with_context(|| format!("writing {}", path.display()))
+        .code(OUTPUT)
+}
+
+fn fit(a: &FitArgs) -> Result<()> {
+    let (set, table, opts) = load(&a.data)?;
+    let model = HumanModel::fit(&set, table.as_ref(), &opts, a.data.seed)
+        .with_context(|| format!("fitting {}", a.data.demos.display()))
+        .code(MODEL)?;
+    write_file(&a.out, &model.to_json().code(MODEL)?)?;
+    eprintln!(
+        "mimic-learner: fitted {} {} demos{}: {} PCA components ({:.1} % of the variance), {} DCS units, constraints {}; wrote {}",
+        set.len(),
+        if model.joints.is_empty() {
+            "point"
+        } else {
+            "chain"
+        },
+        if model.synthetic.is_some() {
+            " (SYNTHETIC)"
+        } else {
+            ""
+        },
+        model.shape.pca.len(),
+        100.0 * model.shape.pca.explained_total(),
+        model.dcs.len(),
+        model.constraint_names().join(","),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn read_model(path: &Path) -> Result<HumanModel> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading {}", path.display()))
+        .code(INPUT)?;
+    HumanModel::from_json(&text)
+        .with_context(|| format!("model {}", path.display()))
+        .code(INPUT)
+}
+
+fn parse_points(flag: &str, text: &str, dim: usize) -> Result<Vec<Vector3<f64>>> {
+    text.split(';')
+        .map(|p| {
+            let v: Vec<f64> = p
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|e| usage(format!("--{flag} `{text}`: `{p}` is not X,Y[,Z] ({e})")))?;
+            match v.as_slice() {
+                [x, y] if dim == 2 => Ok(Vector3::new(*x, *y, 0.0)),
+                [x, y, z] => Ok(Vector3::new(*x, *y, *z)),
+                _ => Err(usage(format!(
+                    "--{flag} `{text}`: `{p}` has {} coordinates, the model is {dim}D",
+                    v.len()
+                ))),
+            }
+        })
+        .collect()
+}
+
+fn generate(a: &GenerateArgs) -> Result<()> {
+    let model = read_model(&a.model)?;
+    let mut constraints = BTreeMap::new();
+    for c in &a.constraints {
+        let (n, v) = c
+            .split_once('=')
+            .ok_or_else(|| usage(format!("--constraint `{c}` is not NAME=VALUE")))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|e| usage(format!("--constraint `{c}`: `{v}` is not a number ({e})")))?;
+        constraints.insert(n.trim().to_owned(), v);
+    }
+    let req = GenerateRequest {
+        start: parse_points("start", &a.start, model.dim)?,
+        end: parse_points("end", &a.end, model.dim)?,
+        constraints,
+        samples: a.samples,
+    };
+    let method = match a.method.as_deref() {
+        None | Some("dcs") => Method::Dcs,
+        Some("mean-fit") => Method::MeanFit,
+        Some("nearest") => Method::Nearest,
+        Some(m) => {
+            return Err(usage(format!(
+                "--method `{m}` is not dcs, mean-fit or nearest"
+            )));
+        }
+    };
+    let g = model.generate_with(method, &req).code(MODEL)?;
+    for w in &g.warnings {
+        eprintln!("mimic-learner: warning: {w}");
+    }
+    let mut head = vec![format!(
+        "generated by mimic-learner from {} ({method:?})",
+        a.model.display()
+    )];
+    if let Some(s) = &model.synthetic {
+        head.push(format!("trained on {s}"));
+    }
+    let heads: Vec<&str> = head.iter().map(String::as_str).collect();
+    match &g.demo {
+        Trajectory::Chain(c) => {
+            demos::write_chains_csv(&a.out, std::slice::from_ref(c), &heads).code(OUTPUT)?;
+        }
+        Trajectory::Points(p) => {
+            let mut text = String::new();
+            for h in &heads {
+                text.push_str(&format!("# {h}\n"));
+            }
+            text.push_str(if p.dim == 3 { "t,x,y,z\n" } else { "t,x,y\n" });
+            for (t, q) in p.t.iter().zip(&p.points) {
+                if p.dim == 3 {
+                    text.push_str(&format!("{t},{},{},{}\n", q.x, q.y, q.z));
+                } else {
+                    text.push_str(&format!("{t},{},{}\n", q.x, q.y));
+                }
+            }
+            write_file(&a.out, &text)?;
+        }
+    }
+    Ok(())
+}
+
+/// The truth file to use: given, or `<stem>.truth.csv` beside synthetic demos.
+fn truth_path(demos: &Path, given: Option<&PathBuf>) -> Option<PathBuf> {
+    if let Some(p) = given {
+        return Some(p.clone());
+    }
+    label(demos).0?;
+    let p = demos.with_extension("truth.csv");
+    p.exists().then(|| {
+        eprintln!("mimic-learner: using the noise-free truth {}", p.display());
+        p
+    })
+}
+
+fn print_report(r: &CvReport, json: bool) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let text = if json {
+        serde_json::to_string(r).code(OUTPUT)?
+    } else {
+        let mut s = String::new();
+        if let Some(l) = &r.synthetic {
+            s.push_str(&format!("{l}\n"));
+        }
+        s.push_str(&format!(
+            "{} tests ({} demos, {} folds x {} repeats), constraints {}\n",
+            r.tests,
+            r.demos,
+            r.folds,
+            r.repeats,
+            r.constraints.join(",")
+        ));
+        s.push_str(&format!(
+            "model (DCS): {:.3} ± {:.3} {}\nmean_fit:    {:.3} ± {:.3} {}\nnearest:     {:.3} ± {:.3} {}\n",
+            r.mean_error,
+            r.std_error,
+            r.unit,
+            r.baselines.mean_fit.mean_error,
+            r.baselines.mean_fit.std_error,
+            r.unit,
+            r.baselines.nearest.mean_error,
+            r.baselines.nearest.std_error,
+            r.unit
+        ));
+        if let Some(t) = &r.truth_error {
+            s.push_str(&format!(
+                "against the noise-free truth: model {:.3} ± {:.3}, mean_fit {:.3}, nearest {:.3}, noisy demos {:.3} {}\n",
+                t.mean_error,
+                t.std_error,
+                t.baselines.mean_fit.mean_error,
+                t.baselines.nearest.mean_error,
+                t.noise.mean_error,
+                r.unit
+            ));
+        }
+        let ex: Vec<String> = r
+            .explained
+            .iter()
+            .take(5)
+            .map(|e| format!("{:.1} %", 100.0 * e))
+            .collect();
+        s.push_str(&format!(
+            "DCS units {:.1} (min {}, max {}); PCA components {} (folds {:.1}, {}-{}), first explain {}",
+            r.neurons.mean,
+            r.neurons.min,
+            r.neurons.max,
+            r.components,
+            r.fold_components.mean,
+            r.fold_components.min,
+            r.fold_components.max,
+            ex.join(", ")
+        ));
+        s
+    };
+    writeln!(out, "{text}").code(OUTPUT)
+}
+
+fn cv(a: &CvArgs) -> Result<()> {
+    let (set, table, opts) = load(&a.data)?;
+    let truth = match truth_path(&a.data.demos, a.truth.as_ref()) {
+        Some(p) => Some(demos::read_demos_csv(&p, &read_opts(a.data.fps)?).code(INPUT)?),
+        None => None,
+    };
+    let quiet = a.quiet;
+    let mut progress = |done: usize, total: usize| {
+        if !quiet {
+            eprintln!("mimic-learner: cv fold {done}/{total}");
+        }
+    };
+    let r = eval::cross_validate(
+        &set,
+        table.as_ref(),
+        truth.as_ref(),
+        &opts,
+        a.folds,
+        a.repeats,
+        a.data.seed,
+        &mut progress,
+    )
+    .with_context(|| format!("cross-validating {}", a.data.demos.display()))
+    .code(MODEL)?;
+    print_report(&r, a.json)
+}
+
+fn synth_cmd(a: &SynthArgs) -> Result<()> {
+    let opts = SynthOptions {
+        class: match a.class {
+            ClassArg::Free => MovementClass::Free,
+            ClassArg::Obstacle => MovementClass::Obstacle,
+            ClassArg::Grasp => MovementClass::Grasp,
+        },
+        count: a.samples,
+        seed: a.seed,
+        noise_deg: a.noise,
+        fps: a.fps,
+    };
+    let s = synth::generate(&opts).code(USAGE)?;
+    let c = s.comments();
+    let mut heads: Vec<&str> = c.iter().map(String::as_str).collect();
+    demos::write_chains_csv(&a.out, &s.demos, &heads).code(OUTPUT)?;
+    let cpath = a.out.with_extension("constraints.csv");
+    demos::write_constraints_csv(&cpath, &s.constraints, &heads).code(OUTPUT)?;
+    let tpath = a.out.with_extension("truth.csv");
+    heads.push("NOISE-FREE TRUTH of the demos of the same ids");
+    demos::write_chains_csv(&tpath, &s.truth, &heads).code(OUTPUT)?;
+    eprintln!(
+        "mimic-learner: wrote {} SYNTHETIC {} demos to {}, constraints ({}) to {}, noise-free truth to {}",
+        s.demos.len(),
+        opts.class,
+        a.out.display(),
+        s.constraints.names.join(","),
+        cpath.display(),
+        tpath.display()
+    );
+    Ok(())
+}
+
+fn eval_cmd(a: &EvalArgs) -> Result<()> {
+    let model = read_model(&a.model)?;
+    let ro = read_opts(a.fps)?;
+    let set = demos::read_demos_csv(&a.demos, &ro).code(INPUT)?;
+    let table = match &a.constraints {
+        Some(p) => Some(demos::read_constraints_csv(p).code(INPUT)?),
+        None => None,
+    };
+    let truth = match truth_path(&a.demos, a.truth.as_ref()) {
+        Some(p) => Some(demos::read_demos_csv(&p, &ro).code(INPUT)?),
+        None => None,
+    };
+    let r = eval::evaluate(&model, &set, table.as_ref(), truth.as_ref())
+        .with_context(|| format!("evaluating on {}", a.demos.display()))
+        .code(MODEL)?;
+    print_report(&r, a.json)
+}
+
+fn segment(a: &SegmentArgs) -> Result<()> {
+    let set = demos::read_demos_csv(&a.demos, &read_opts(a.fps)?).code(INPUT)?;
+    let (out, report) =
+        demos::segment_at_speed_minima(&set, a.by.as_deref(), &SegmentOptions::default())
+            .code(INPUT)?;
+    let note = format!(
+        "segmented from {} by mimic-learner segment{}",
+        a.demos.display(),
+        a.by.as_ref()
+            .map(|b| format!(" --by {b}"))
+            .unwrap_or_default()
+    );
+    let mut head: Vec<String> = label(&a.demos).0.into_iter().collect();
+    head.push(note);
+    let heads: Vec<&str> = head.iter().map(String::as_str).collect();
+    match out {
+        DemoSet::Points(p) => demos::write_points_csv(&a.out, &p, &heads).code(OUTPUT)?,
+        DemoSet::Chains(c) => {
+            let c = match &a.joints {
+                Some(j) => {
+                    let names: Vec<&str> = j.split(',').map(str::trim).collect();
+                    c.iter()
+                        .map(|d| d.select(&names))
+                        .collect::<std::result::Result<Vec<_>, _>>()
+                        .code(USAGE)?
+                }
+                None => c,
+            };
+            demos::write_chains_csv(&a.out, &c, &heads).code(OUTPUT)?;
+        }
+    }
+    print!("{report}");
+    Ok(())
+}
+
+fn modes(a: &ModesArgs) -> Result<()> {
+    let model = read_model(&a.model)?;
+    let q = model.shape.pca.len();
+    if a.modes == 0 || a.modes > 6 || a.modes > q {
+        return Err(usage(format!(
+            "--modes {} is not in 1..={} (the model has {q} components)",
+            a.modes,
+            q.min(6)
+        )));
+    }
+    crate::modes::draw(&model, a.modes, &a.out).code(OUTPUT)?;
+    eprintln!("mimic-learner: wrote {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,454 @@
+//! Error measures, evaluation on test demos, and k-fold cross-validation.
+//!
+//! - Chains: the mean angle between corresponding link directions of the
+//!   generated and the test movement, both sampled at the model's samples
+//!   (eq. 1-2), in degrees, averaged over samples and links.
+//! - Points: the mean distance between corresponding points after the same
+//!   resampling, in the data's unit.
+//!
+//! Every test demo is generated for its own start, end and constraints by the
+//! model (DCS) and by both baselines ([`Method::MeanFit`], [`Method::Nearest`]);
+//! `mean_error` and `std_error` are the mean and the (population) standard
+//! deviation of the per-demo errors over every test demo of every fold and
+//! repeat. With noise-free truth (synthetic data) the same generations are also
+//! compared with the truth of each test demo (`truth_error`).
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{
+    DemoKind, DemoRef, FitOptions, HumanModel, Method, ModelError, Trajectory, frames_directions,
+};
+use crate::demos::{ChainDemo, ConstraintTable, DemoSet, PointDemo};
+use crate::human::{ShapeKind, path_distance};
+
+/// Mean and standard deviation of per-demo errors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ErrorStats {
+    /// Mean of the per-demo errors.
+    pub mean_error: f64,
+    /// Population standard deviation of the per-demo errors.
+    pub std_error: f64,
+}
+
+impl ErrorStats {
+    /// The statistics of `errors` (NaN for none).
+    pub fn of(errors: &[f64]) -> Self {
+        let n = errors.len() as f64;
+        let mean = errors.iter().sum::<f64>() / n;
+        let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+        Self {
+            mean_error: mean,
+            std_error: var.sqrt(),
+        }
+    }
+}
+
+/// The two baselines, on the same test demos.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Baselines {
+    /// The PCA mean fitted to start/end.
+    pub mean_fit: ErrorStats,
+    /// The nearest training demo fitted to start/end.
+    pub nearest: ErrorStats,
+}
+
+/// Errors against the noise-free truth (synthetic data).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TruthError {
+    /// The model's mean error against the truth.
+    pub mean_error: f64,
+    /// Its standard deviation.
+    pub std_error: f64,
+    /// The baselines against the truth.
+    pub baselines: Baselines,
+    /// The noisy test demos against their own truth (the noise floor).
+    pub noise: ErrorStats,
+}
+
+/// `{mean, min, max}` of a count over folds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range {
+    /// Mean.
+    pub mean: f64,
+    /// Smallest.
+    pub min: usize,
+    /// Largest.
+    pub max: usize,
+}
+
+impl Range {
+    fn of(v: &[usize]) -> Self {
+        Self {
+            mean: v.iter().sum::<usize>() as f64 / v.len().max(1) as f64,
+            min: v.iter().copied().min().unwrap_or(0),
+            max: v.iter().copied().max().unwrap_or(0),
+        }
+    }
+}
+
+/// The report of [`evaluate`] and [`cross_validate`] (the CLI's `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CvReport {
+    /// The model's mean per-demo error.
+    pub mean_error: f64,
+    /// Its standard deviation.
+    pub std_error: f64,
+    /// `deg` for chains, the data's unit for points.
+    pub unit: String,
+    /// DCS units over the folds' models.
+    pub neurons: Range,
+    /// PCA components kept by the model fitted on all demos (cv) or by the
+    /// model (eval).
+    pub components: usize,
+    /// PCA components kept over the folds' models.
+    pub fold_components: Range,
+    /// Explained variance fraction per kept component (of the model on all
+    /// demos, or the evaluated model).
+    pub explained: Vec<f64>,
+    /// The baselines on the same folds.
+    pub baselines: Baselines,
+    /// Against the noise-free truth, when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_error: Option<TruthError>,
+    /// Folds (1 for eval).
+    pub folds: usize,
+    /// Repeats (1 for eval).
+    pub repeats: usize,
+    /// Test generations per method.
+    pub tests: usize,
+    /// Demos in the data.
+    pub demos: usize,
+    /// The constraint names.
+    pub constraints: Vec<String>,
+    /// The synthetic label, if the data is synthetic.
+    pub synthetic: Option<String>,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Per-demo errors of the model and the baselines (and against the truth).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Errors {
+    /// Model, mean_fit, nearest, against the test demos.
+    pub data: [Vec<f64>; 3],
+    /// The same against the truth.
+    pub truth: [Vec<f64>; 3],
+    /// Test demos against their truth.
+    pub noise: Vec<f64>,
+}
+
+impl Errors {
+    fn extend(&mut self, o: Errors) {
+        for (a, b) in self.data.iter_mut().zip(o.data) {
+            a.extend(b);
+        }
+        for (a, b) in self.truth.iter_mut().zip(o.truth) {
+            a.extend(b);
+        }
+        self.noise.extend(o.noise);
+    }
+}
+
+const METHODS: [Method; 3] = [Method::Dcs, Method::MeanFit, Method::Nearest];
+
+fn chain_refs(model: &HumanModel, d: &[ChainDemo]) -> Result<Vec<DemoRef<'static>>, ModelError> {
+    let names: Vec<&str> = model.joints.iter().map(String::as_str).collect();
+    d.iter()
+        .map(|d| Ok(DemoRef::Chain(d.select(&names)?)))
+        .collect()
+}
+
+fn refs<'a>(model: &HumanModel, set: &'a DemoSet) -> Result<Vec<DemoRef<'a>>, ModelError> {
+    match (set, model.kind) {
+        (DemoSet::Points(d), DemoKind::Points) => Ok(d.iter().map(DemoRef::Points).collect()),
+        (DemoSet::Chains(d), DemoKind::Chain) => chain_refs(model, d),
+        _ => Err(ModelError::BadRequest {
+            problem: format!(
+                "the demos are {} but the model is of {}",
+                if matches!(set, DemoSet::Points(_)) {
+                    "points"
+                } else {
+                    "chains"
+                },
+                if model.kind == DemoKind::Points {
+                    "points"
+                } else {
+                    "chains"
+                }
+            ),
+        }),
+    }
+}
+
+/// The error between a generated trajectory and a demo (see the
+/// [module documentation](self)).
+pub fn trajectory_error(
+    model: &HumanModel,
+    generated: &Trajectory,
+    demo: &DemoRef<'_>,
+) -> Result<f64, ModelError> {
+    match (generated, demo, &model.shape.kind) {
+        (Trajectory::Chain(g), DemoRef::Chain(d), ShapeKind::Chain { links }) => {
+            let a = frames_directions(&g.frames, links)?;
+            let b = model.shape.prepare_chain(d)?;
+            path_distance(&a, &b)
+                .map(f64::to_degrees)
+                .ok_or_else(|| ModelError::BadRequest {
+                    problem: "generated and test paths differ in size".into(),
+                })
+        }
+        (Trajectory::Points(g), DemoRef::Points(d), _) => {
+            let b = model.shape.prepare_points(d)?;
+            if g.points.len() != b.len() {
+                return Err(ModelError::BadRequest {
+                    problem: "generated and test paths differ in size".into(),
+                });
+            }
+            Ok(g.points
+                .iter()
+                .zip(&b)
+                .map(|(p, q)| (p - q).norm())
+                .sum::<f64>()
+                / b.len() as f64)
+        }
+        _ => Err(ModelError::BadRequest {
+            problem: "generated trajectory and demo are of different kinds".into(),
+        }),
+    }
+}
+
+/// The error between two demos as the model samples them (noise floor).
+fn demo_error(model: &HumanModel, a: &DemoRef<'_>, b: &DemoRef<'_>) -> Result<f64, ModelError> {
+    let g = match a {
+        DemoRef::Chain(d) => {
+            let ShapeKind::Chain { .. } = &model.shape.kind else {
+                return Err(ModelError::BadRequest {
+                    problem: "kind".into(),
+                });
+            };
+            let frames = crate::human::resample_frames(&d.t, &d.frames, model.shape.samples)?;
+            Trajectory::Chain(ChainDemo {
+                frames,
+                ..d.clone()
+            })
+        }
+        DemoRef::Points(d) => Trajectory::Points(PointDemo {
+            points: model.shape.prepare_points(d)?,
+            ..(*d).clone()
+        }),
+    };
+    trajectory_error(model, &g, b)
+}
+
+/// Per-demo errors of `model` (and the baselines) on `demos`.
+pub fn evaluate_errors(
+    model: &HumanModel,
+    demos: &DemoSet,
+    constraints: Option<&ConstraintTable>,
+    truth: Option<&DemoSet>,
+) -> Result<Errors, ModelError> {
+    let tests = refs(model, demos)?;
+    let truths = match truth {
+        Some(t) => Some(refs(model, t)?),
+        None => None,
+    };
+    let mut out = Errors::default();
+    for d in &tests {
+        let req = model.request_for(d, constraints)?;
+        let (inputs, _) = model.inputs(&req)?;
+        let truth_demo = match &truths {
+            Some(ts) => Some(ts.iter().find(|t| t.id() == d.id()).ok_or_else(|| {
+                ModelError::BadRequest {
+                    problem: format!("no truth for demo `{}`", d.id()),
+                }
+            })?),
+            None => None,
+        };
+        for (k, m) in METHODS.iter().enumerate() {
+            let b = model.coefficients(*m, &inputs)?;
+            let g = model.place(&b, &req.start, &req.end, None)?;
+            out.data[k].push(trajectory_error(model, &g, d)?);
+            if let Some(t) = truth_demo {
+                out.truth[k].push(trajectory_error(model, &g, t)?);
+            }
+        }
+        if let Some(t) = truth_demo {
+            out.noise.push(demo_error(model, d, t)?);
+        }
+    }
+    Ok(out)
+}
+
+fn report(
+    errors: &Errors,
+    unit: String,
+    neurons: &[usize],
+    components: usize,
+    fold_components: &[usize],
+    explained: Vec<f64>,
+    meta: (usize, usize, usize, Vec<String>, Option<String>, u64),
+) -> CvReport {
+    let m = ErrorStats::of(&errors.data[0]);
+    let truth_error = (!errors.truth[0].is_empty()).then(|| {
+        let t = ErrorStats::of(&errors.truth[0]);
+        TruthError {
+            mean_error: t.mean_error,
+            std_error: t.std_error,
+            baselines: Baselines {
+                mean_fit: ErrorStats::of(&errors.truth[1]),
+                nearest: ErrorStats::of(&errors.truth[2]),
+            },
+            noise: ErrorStats::of(&errors.noise),
+        }
+    });
+    let (folds, repeats, demos, constraints, synthetic, seed) = meta;
+    CvReport {
+        mean_error: m.mean_error,
+        std_error: m.std_error,
+        unit,
+        neurons: Range::of(neurons),
+        components,
+        fold_components: Range::of(fold_components),
+        explained,
+        baselines: Baselines {
+            mean_fit: ErrorStats::of(&errors.data[1]),
+            nearest: ErrorStats::of(&errors.data[2]),
+        },
+        truth_error,
+        folds,
+        repeats,
+        tests: errors.data[0].len(),
+        demos,
+        constraints,
+        synthetic,
+        seed,
+    }
+}
+
+/// Evaluates a model on test demos (e.g. another person's): each generated for
+/// its own start, end and constraints, by the model and both baselines.
+pub fn evaluate(
+    model: &HumanModel,
+    demos: &DemoSet,
+    constraints: Option<&ConstraintTable>,
+    truth: Option<&DemoSet>,
+) -> Result<CvReport, ModelError> {
+    let e = evaluate_errors(model, demos, constraints, truth)?;
+    let q = model.shape.pca.len();
+    Ok(report(
+        &e,
+        model.unit().to_owned(),
+        &[model.dcs.len()],
+        q,
+        &[q],
+        model.shape.pca.explained.clone(),
+        (
+            1,
+            1,
+            demos.len(),
+            model
+                .constraint_names()
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect(),
+            model.synthetic.clone(),
+            model.seed,
+        ),
+    ))
+}
+
+fn subset(set: &DemoSet, idx: &[usize]) -> DemoSet {
+    match set {
+        DemoSet::Points(d) => DemoSet::Points(idx.iter().map(|&i| d[i].clone()).collect()),
+        DemoSet::Chains(d) => DemoSet::Chains(idx.iter().map(|&i| d[i].clone()).collect()),
+    }
+}
+
+/// Progress of a cross-validation: `(done, total)` folds.
+pub type Progress<'a> = &'a mut dyn FnMut(usize, usize);
+
+/// `folds`-fold cross-validation repeated `repeats` times (each repeat a new
+/// seeded shuffle): every fold fits a [`HumanModel`] on the other folds (its
+/// DCS settings and PCA components chosen on those alone, see the
+/// [module documentation](super)) and tests the model and both baselines on
+/// the fold. `truth`: the noise-free demos of synthetic data (same ids).
+#[allow(clippy::too_many_arguments)]
+pub fn cross_validate(
+    demos: &DemoSet,
+    constraints: Option<&ConstraintTable>,
+    truth: Option<&DemoSet>,
+    opts: &FitOptions,
+    folds: usize,
+    repeats: usize,
+    seed: u64,
+    progress: Progress<'_>,
+) -> Result<CvReport, ModelError> {
+    let n = demos.len();
+    if folds < 2 || folds > n {
+        return Err(ModelError::BadOption {
+            field: "folds",
+            value: folds.to_string(),
+            allowed: "2..=number of demos",
+        });
+    }
+    if repeats == 0 {
+        return Err(ModelError::BadOption {
+            field: "repeats",
+            value: "0".into(),
+            allowed: "1 or more",
+        });
+    }
+    let full = HumanModel::fit_shape_only(demos, opts)?;
+    let mut errors = Errors::default();
+    let (mut neurons, mut comps) = (Vec::new(), Vec::new());
+    let mut constraint_names = Vec::new();
+    let total = folds * repeats;
+    for r in 0..repeats {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed.wrapping_add(r as u64)));
+        for f in 0..folds {
+            let test: Vec<usize> = order.iter().copied().skip(f).step_by(folds).collect();
+            let train: Vec<usize> = order
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| k % folds != f)
+                .map(|(_, i)| *i)
+                .collect();
+            let model = HumanModel::fit(&subset(demos, &train), constraints, opts, seed)?;
+            neurons.push(model.dcs.len());
+            comps.push(model.shape.pca.len());
+            if constraint_names.is_empty() {
+                constraint_names = model
+                    .constraint_names()
+                    .iter()
+                    .map(|s| (*s).to_owned())
+                    .collect();
+            }
+            let e = evaluate_errors(&model, &subset(demos, &test), constraints, truth)?;
+            errors.extend(e);
+            progress(r * folds + f + 1, total);
+        }
+    }
+    Ok(report(
+        &errors,
+        match full.0 {
+            DemoKind::Chain => "deg".to_owned(),
+            DemoKind::Points => opts.unit.clone(),
+        },
+        &neurons,
+        full.1.len(),
+        &comps,
+        full.1.explained.clone(),
+        (
+            folds,
+            repeats,
+            n,
+            constraint_names,
+            opts.synthetic.clone(),
+            seed,
+        ),
+    ))
+}

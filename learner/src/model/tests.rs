@@ -1,0 +1,311 @@
+use super::eval::{cross_validate, evaluate, trajectory_error};
+use super::*;
+use crate::human::Components;
+use crate::synth::{self, MovementClass, SynthOptions, SynthSet};
+
+fn synth_set(class: MovementClass, count: usize, noise_deg: f64) -> SynthSet {
+    synth::generate(&SynthOptions {
+        class,
+        count,
+        seed: 3,
+        noise_deg,
+        fps: None,
+    })
+    .unwrap()
+}
+
+fn small_opts() -> FitOptions {
+    FitOptions {
+        shape: ShapeOptions {
+            samples: 15,
+            ..ShapeOptions::default()
+        },
+        inner_folds: 3,
+        candidates: Candidate::default_grid().into_iter().step_by(3).collect(),
+        ..FitOptions::default()
+    }
+}
+
+/// The wrist tracks of a chain set, as 3D point demos.
+fn wrists(d: &[ChainDemo]) -> Vec<PointDemo> {
+    d.iter()
+        .map(|d| PointDemo {
+            id: d.id.clone(),
+            dim: 3,
+            t: d.t.clone(),
+            points: d.track(2),
+        })
+        .collect()
+}
+
+#[test]
+fn free_chain_model_generates_from_requested_start_to_end() {
+    let s = synth_set(MovementClass::Free, 30, 1.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let m = HumanModel::fit(&set, None, &small_opts(), 1).unwrap();
+    assert_eq!(m.kind, DemoKind::Chain);
+    assert_eq!(m.joints, ["shoulder", "elbow", "wrist"]);
+    assert_eq!(
+        m.constraint_names(),
+        ["start_x", "start_y", "start_z", "end_x", "end_y", "end_z"]
+    );
+    assert!(m.dcs.len() >= 2 && m.dcs.is_connected());
+    let d = &s.truth[7];
+    let req = GenerateRequest {
+        start: d.frames[0].clone(),
+        end: d.frames[d.len() - 1].clone(),
+        constraints: BTreeMap::new(),
+        samples: Some(25),
+    };
+    let g = m.generate(&req).unwrap();
+    assert!(g.warnings.is_empty(), "{:?}", g.warnings);
+    let Trajectory::Chain(c) = &g.demo else {
+        panic!("not a chain")
+    };
+    assert_eq!(c.len(), 25);
+    // The base stays at the start base; the wrist starts and ends near the
+    // requested positions (the fit to endpoints is least squares over links).
+    let (first, last) = (&c.frames[0], &c.frames[c.len() - 1]);
+    assert!((first[0] - req.start[0]).norm() < 1e-9);
+    for j in 1..3 {
+        assert!((first[j] - req.start[j]).norm() < 0.03, "start joint {j}");
+        assert!((last[j] - req.end[j]).norm() < 0.03, "end joint {j}");
+    }
+    // Round trip through JSON predicts the same (to rounding: stored unit
+    // vectors are renormalised on reading).
+    let back = HumanModel::from_json(&m.to_json().unwrap()).unwrap();
+    let Trajectory::Chain(c2) = back.generate(&req).unwrap().demo else {
+        panic!("not a chain")
+    };
+    for (a, b) in c.frames.iter().flatten().zip(c2.frames.iter().flatten()) {
+        assert!((a - b).norm() < 1e-12);
+    }
+    let mut bad = serde_json::to_value(&m).unwrap();
+    bad["format_version"] = 99.into();
+    let e = HumanModel::from_json(&bad.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("format_version 99 is not 1"), "{e}");
+}
+
+#[test]
+fn points_model_hits_start_and_end_exactly_and_warns_outside_range() {
+    let s = synth_set(MovementClass::Free, 25, 0.0);
+    let set = DemoSet::Points(wrists(&s.demos));
+    let m = HumanModel::fit(&set, None, &small_opts(), 2).unwrap();
+    let start = Vector3::new(0.3, 0.1, -0.3);
+    let end = Vector3::new(0.45, -0.2, 0.0);
+    let g = m
+        .generate(&GenerateRequest {
+            start: vec![start],
+            end: vec![end],
+            ..GenerateRequest::default()
+        })
+        .unwrap();
+    let Trajectory::Points(p) = &g.demo else {
+        panic!("not points")
+    };
+    assert!((p.points[0] - start).norm() < 1e-9);
+    assert!((p.points[p.len() - 1] - end).norm() < 1e-9);
+    let far = m
+        .generate(&GenerateRequest {
+            start: vec![start],
+            end: vec![Vector3::new(2.0, -0.2, 0.0)],
+            ..GenerateRequest::default()
+        })
+        .unwrap();
+    assert!(
+        far.warnings
+            .iter()
+            .any(|w| w.starts_with("end_x = 2 is outside the training range")),
+        "{:?}",
+        far.warnings
+    );
+}
+
+#[test]
+fn own_coefficients_reconstruct_a_training_demo() {
+    let s = synth_set(MovementClass::Free, 12, 2.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let opts = FitOptions {
+        shape: ShapeOptions {
+            samples: 12,
+            components: Components::All,
+            ..ShapeOptions::default()
+        },
+        candidates: Vec::new(),
+        ..FitOptions::default()
+    };
+    let m = HumanModel::fit(&set, None, &opts, 1).unwrap();
+    let d = DemoRef::Chain(s.demos[4].clone());
+    let req = m.request_for(&d, None).unwrap();
+    let b = m.training[4].coefficients.clone();
+    let g = m.place(&b, &req.start, &req.end, None).unwrap();
+    // All components: the aligned shape is exact; placing it on the demo's
+    // own endpoints undoes the alignment up to the endpoint fit.
+    let e = trajectory_error(&m, &g, &d).unwrap();
+    assert!(e < 1.0, "own-b reconstruction error {e} deg");
+    // The mean shape is worse than the demo's own b.
+    let mean = m
+        .place(&vec![0.0; b.len()], &req.start, &req.end, None)
+        .unwrap();
+    assert!(trajectory_error(&m, &mean, &d).unwrap() > e);
+}
+
+#[test]
+fn baselines_and_requests() {
+    let s = synth_set(MovementClass::Obstacle, 20, 0.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let m = HumanModel::fit(&set, Some(&s.constraints), &small_opts(), 1).unwrap();
+    assert_eq!(m.constraint_names(), ["p"]);
+    let d = &s.demos[3];
+    let mut req = GenerateRequest {
+        start: d.frames[0].clone(),
+        end: d.frames[d.len() - 1].clone(),
+        ..GenerateRequest::default()
+    };
+    let e = m.generate(&req).unwrap_err().to_string();
+    assert!(e.contains("constraint `p` is needed"), "{e}");
+    req.constraints.insert("q".into(), 0.5);
+    let e = m.generate(&req).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown constraint `q` (the model knows: p)"),
+        "{e}"
+    );
+    req.constraints.clear();
+    req.constraints
+        .insert("p".into(), s.constraints.values[3][0]);
+    let mean = m.mean_fit(&req).unwrap();
+    assert!(mean.coefficients.iter().all(|b| *b == 0.0));
+    let near = m.nearest(&req).unwrap();
+    assert_eq!(near.coefficients, m.training[3].coefficients);
+    req.start.pop();
+    let e = m.generate(&req).unwrap_err().to_string();
+    assert!(
+        e.contains("one position per joint (shoulder;elbow;wrist)"),
+        "{e}"
+    );
+    // Evaluating the model on its own training demos.
+    let r = evaluate(
+        &m,
+        &set,
+        Some(&s.constraints),
+        Some(&DemoSet::Chains(s.truth.clone())),
+    )
+    .unwrap();
+    assert_eq!(r.unit, "deg");
+    assert_eq!(r.tests, 20);
+    assert!(r.mean_error < r.baselines.mean_fit.mean_error, "{r:?}");
+    assert!(r.truth_error.is_some());
+}
+
+#[test]
+fn cv_report_has_the_issue_fields() {
+    let s = synth_set(MovementClass::Obstacle, 24, 2.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let truth = DemoSet::Chains(s.truth.clone());
+    let mut calls = Vec::new();
+    let r = cross_validate(
+        &set,
+        Some(&s.constraints),
+        Some(&truth),
+        &small_opts(),
+        4,
+        2,
+        5,
+        &mut |d, t| calls.push((d, t)),
+    )
+    .unwrap();
+    assert_eq!(calls.last(), Some(&(8, 8)));
+    assert_eq!(r.tests, 48);
+    let v = serde_json::to_value(&r).unwrap();
+    for k in [
+        "mean_error",
+        "std_error",
+        "unit",
+        "neurons",
+        "components",
+        "explained",
+        "baselines",
+        "truth_error",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    for b in ["mean_fit", "nearest"] {
+        assert!(v["baselines"][b]["mean_error"].is_f64());
+        assert!(v["baselines"][b]["std_error"].is_f64());
+    }
+    for k in ["mean", "min", "max"] {
+        assert!(v["neurons"].get(k).is_some());
+    }
+    assert_eq!(r.explained.len(), r.components);
+    assert!(r.mean_error.is_finite() && r.std_error >= 0.0);
+    assert!(
+        cross_validate(&set, None, None, &small_opts(), 1, 1, 0, &mut |_, _| {})
+            .unwrap_err()
+            .to_string()
+            .contains("folds = 1")
+    );
+}
+
+#[test]
+fn chain_spec_errors_name_the_joint() {
+    let s = synth_set(MovementClass::Free, 5, 0.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let opts = FitOptions {
+        chain: vec![vec!["shoulder".into(), "hand".into()]],
+        ..small_opts()
+    };
+    let e = HumanModel::fit(&set, None, &opts, 1)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "chain shoulder,hand: joint `hand` is not in the demos (they have shoulder,elbow,wrist)"
+    );
+    let e = HumanModel::fit(
+        &DemoSet::Chains(s.demos[..2].to_vec()),
+        None,
+        &small_opts(),
+        1,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("2 demonstrations given, at least 3"), "{e}");
+}
+
+#[test]
+fn grasp_uses_the_hand_tree_and_its_constraints() {
+    let s = synth_set(MovementClass::Grasp, 15, 0.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let m = HumanModel::fit(&set, Some(&s.constraints), &small_opts(), 1).unwrap();
+    assert_eq!(
+        m.constraint_names(),
+        ["object_size_px", "object_orientation_deg"]
+    );
+    let ShapeKind::Chain { links } = &m.shape.kind else {
+        panic!("not a chain")
+    };
+    assert_eq!(links.len(), 8);
+    assert_eq!(m.shape.align.rotation, RotationFreedom::AboutZ);
+}
+
+/// Measurements for EVALUATION.md (slow): `cargo test -p mimic-learner --release
+/// model::tests::timing -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement"]
+fn timing() {
+    let s = synth_set(MovementClass::Free, 100, 4.6);
+    let set = DemoSet::Chains(s.demos.clone());
+    let t0 = std::time::Instant::now();
+    let m = HumanModel::fit(&set, None, &FitOptions::default(), 1).unwrap();
+    println!(
+        "fit 100: {:?}, {} units, q {}",
+        t0.elapsed(),
+        m.dcs.len(),
+        m.shape.pca.len()
+    );
+    for c in &m.smoothing {
+        println!("{:?} {}", c.candidate, c.inner_rms);
+    }
+}
