@@ -185,6 +185,68 @@ fn synth_fit_generate_eval_cv() {
 }
 
 #[test]
+fn grasp_eval_reports_the_paper_grasp_measures() {
+    let d = tmp("grasp");
+    let synth = |seed: &str, out: &str| {
+        ok(
+            &d,
+            &[
+                "synth",
+                "--class",
+                "grasp",
+                "--samples",
+                "12",
+                "--seed",
+                seed,
+                "--out",
+                out,
+            ],
+        )
+    };
+    synth("1", "train.csv");
+    synth("2", "test.csv");
+    ok(
+        &d,
+        &[
+            "fit",
+            "--demos",
+            "train.csv",
+            "--constraints",
+            "train.constraints.csv",
+            "--samples",
+            "12",
+            "--inner-folds",
+            "2",
+            "--out",
+            "g.json",
+        ],
+    );
+    let args = [
+        "eval",
+        "--model",
+        "g.json",
+        "--demos",
+        "test.csv",
+        "--constraints",
+        "test.constraints.csv",
+    ];
+    let o = ok(&d, &[&args[..], &["--json"]].concat());
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g = &r["grasp"];
+    assert!(g["tip_distance_rmse_px"].as_f64().unwrap() >= 0.0, "{r}");
+    assert!(g["index_direction_rmse_deg"].as_f64().unwrap() >= 0.0);
+    for b in ["mean_fit", "nearest"] {
+        assert!(g["baselines"][b]["tip_distance_rmse_px"].is_f64());
+        assert!(g["baselines"][b]["index_direction_rmse_deg"].is_f64());
+    }
+    assert!(g["truth"]["noise"]["tip_distance_rmse_px"].is_f64(), "{r}");
+    assert!(g["truth"]["baselines"]["mean_fit"]["index_direction_rmse_deg"].is_f64());
+    let o = ok(&d, &args);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("grasp RMSE: tip distance model"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn points_and_constraints() {
     let d = tmp("obstacle");
     ok(

@@ -392,6 +392,30 @@ fn print_report(r: &CvReport, json: bool) -> Result<()> {
                 r.unit
             ));
         }
+        if let Some(g) = &r.grasp {
+            s.push_str(&format!(
+                "grasp RMSE: tip distance model {:.2} px, mean_fit {:.2}, nearest {:.2}; index direction model {:.2}°, mean_fit {:.2}, nearest {:.2}\n",
+                g.tip_distance_rmse_px,
+                g.baselines.mean_fit.tip_distance_rmse_px,
+                g.baselines.nearest.tip_distance_rmse_px,
+                g.index_direction_rmse_deg,
+                g.baselines.mean_fit.index_direction_rmse_deg,
+                g.baselines.nearest.index_direction_rmse_deg,
+            ));
+            if let Some(t) = &g.truth {
+                s.push_str(&format!(
+                    "grasp RMSE against the truth: tip distance model {:.2} px, mean_fit {:.2}, nearest {:.2}, noisy demos {:.2}; index direction model {:.2}°, mean_fit {:.2}, nearest {:.2}, noisy demos {:.2}\n",
+                    t.model.tip_distance_rmse_px,
+                    t.baselines.mean_fit.tip_distance_rmse_px,
+                    t.baselines.nearest.tip_distance_rmse_px,
+                    t.noise.tip_distance_rmse_px,
+                    t.model.index_direction_rmse_deg,
+                    t.baselines.mean_fit.index_direction_rmse_deg,
+                    t.baselines.nearest.index_direction_rmse_deg,
+                    t.noise.index_direction_rmse_deg,
+                ));
+            }
+        }
         let ex: Vec<String> = r
             .explained
             .iter()

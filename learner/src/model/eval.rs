@@ -12,6 +12,21 @@
 //! deviation of the per-demo errors over every test demo of every fold and
 //! repeat. With noise-free truth (synthetic data) the same generations are also
 //! compared with the truth of each test demo (`truth_error`).
+//!
+//! Grasp measures (paper §2.5, hand grasping), computed when the model's joints
+//! include the synthetic hand's `wrist`, `index1`, `index3`, `index4` and
+//! `thumb4` (the `synth --class grasp` names): at each of the model's samples,
+//! - the tip distance `|thumb4 − index4|` of the generated hand minus that of
+//!   the test demo, in the data's unit (px for the synthetic hand, 1 px = 1 mm);
+//! - the direction of the index tip (`index3 → index4`) relative to the arm
+//!   direction, for which the hand has no forearm marker and the wrist →
+//!   `index1` axis (rigid with the hand in the synthetic model) stands in: the
+//!   signed angle in the image plane (x, y), generated minus actual, wrapped to
+//!   ±180°, in degrees.
+//!
+//! Both are root-mean-square errors over every sample of every test demo
+//! ([`GraspReport`]); with the truth also against it, and the noisy test demos
+//! against their truth (the noise floor).
 
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -23,6 +38,7 @@ use super::{
 };
 use crate::demos::{ChainDemo, ConstraintTable, DemoSet, PointDemo};
 use crate::human::{ShapeKind, path_distance};
+use nalgebra::Vector3;
 
 /// Mean and standard deviation of per-demo errors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -113,6 +129,9 @@ pub struct CvReport {
     /// Against the noise-free truth, when given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub truth_error: Option<TruthError>,
+    /// The paper's grasp measures, for the synthetic hand only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspReport>,
     /// Folds (1 for eval).
     pub folds: usize,
     /// Repeats (1 for eval).
@@ -138,6 +157,14 @@ pub struct Errors {
     pub truth: [Vec<f64>; 3],
     /// Test demos against their truth.
     pub noise: Vec<f64>,
+    /// Grasp measures per test demo, model / mean_fit / nearest: the mean
+    /// squared tip-distance error and the mean squared index-direction error
+    /// over the samples (empty unless the model is of the synthetic hand).
+    pub grasp: [Vec<(f64, f64)>; 3],
+    /// The same against the truth.
+    pub grasp_truth: [Vec<(f64, f64)>; 3],
+    /// Grasp measures of the test demos against their truth.
+    pub grasp_noise: Vec<(f64, f64)>,
 }
 
 impl Errors {
@@ -149,7 +176,118 @@ impl Errors {
             a.extend(b);
         }
         self.noise.extend(o.noise);
+        for (a, b) in self.grasp.iter_mut().zip(o.grasp) {
+            a.extend(b);
+        }
+        for (a, b) in self.grasp_truth.iter_mut().zip(o.grasp_truth) {
+            a.extend(b);
+        }
+        self.grasp_noise.extend(o.grasp_noise);
     }
+}
+
+/// Root-mean-square grasp errors of one method (see the
+/// [module documentation](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspErrors {
+    /// RMSE of the thumb-tip to index-tip distance, in the data's unit (px).
+    pub tip_distance_rmse_px: f64,
+    /// RMSE of the index-tip direction relative to the arm (hand) axis, degrees.
+    pub index_direction_rmse_deg: f64,
+}
+
+impl GraspErrors {
+    fn of(per_demo: &[(f64, f64)]) -> Self {
+        let n = per_demo.len() as f64;
+        let (d, a) = per_demo
+            .iter()
+            .fold((0.0, 0.0), |(d, a), (x, y)| (d + x, a + y));
+        Self {
+            tip_distance_rmse_px: (d / n).sqrt(),
+            index_direction_rmse_deg: (a / n).sqrt(),
+        }
+    }
+}
+
+/// The grasp measures of the model and the baselines (present only for the
+/// synthetic hand).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspReport {
+    /// The model's tip-distance RMSE, px.
+    pub tip_distance_rmse_px: f64,
+    /// The model's index-direction RMSE, degrees.
+    pub index_direction_rmse_deg: f64,
+    /// The baselines on the same test demos.
+    pub baselines: GraspBaselines,
+    /// Against the noise-free truth, when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<GraspTruth>,
+}
+
+/// The grasp measures against the noise-free truth (synthetic data).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspTruth {
+    /// The model.
+    pub model: GraspErrors,
+    /// The baselines.
+    pub baselines: GraspBaselines,
+    /// The noisy test demos against their own truth (the noise floor).
+    pub noise: GraspErrors,
+}
+
+/// [`GraspErrors`] of the two baselines.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspBaselines {
+    /// The PCA mean fitted to start/end.
+    pub mean_fit: GraspErrors,
+    /// The nearest training demo fitted to start/end.
+    pub nearest: GraspErrors,
+}
+
+/// Indices of `wrist`, `index1`, `index3`, `index4`, `thumb4` in `joints`.
+fn grasp_joints(joints: &[String]) -> Option<[usize; 5]> {
+    let at = |n: &str| joints.iter().position(|j| j == n);
+    Some([
+        at("wrist")?,
+        at("index1")?,
+        at("index3")?,
+        at("index4")?,
+        at("thumb4")?,
+    ])
+}
+
+/// Tip distance and index direction (degrees, relative to wrist → index1, in
+/// the x-y plane) of one frame; `j` from [`grasp_joints`].
+fn grasp_pose(frame: &[Vector3<f64>], j: [usize; 5]) -> (f64, f64) {
+    let [wrist, i1, i3, i4, t4] = j;
+    let arm = frame[i1] - frame[wrist];
+    let tip = frame[i4] - frame[i3];
+    let angle = (arm.x * tip.y - arm.y * tip.x).atan2(arm.x * tip.x + arm.y * tip.y);
+    ((frame[t4] - frame[i4]).norm(), angle.to_degrees())
+}
+
+/// Mean squared tip-distance and index-direction errors of `generated` against
+/// `actual` (frames at the same samples, joints in the same order).
+pub fn grasp_errors(
+    generated: &[Vec<Vector3<f64>>],
+    actual: &[Vec<Vector3<f64>>],
+    joints: &[String],
+) -> Option<(f64, f64)> {
+    let j = grasp_joints(joints)?;
+    if generated.len() != actual.len() || generated.is_empty() {
+        return None;
+    }
+    let (mut d2, mut a2) = (0.0, 0.0);
+    for (g, a) in generated.iter().zip(actual) {
+        let (gd, ga) = grasp_pose(g, j);
+        let (ad, aa) = grasp_pose(a, j);
+        let mut da = ga - aa;
+        da -= 360.0 * (da / 360.0).round();
+        d2 += (gd - ad) * (gd - ad);
+        a2 += da * da;
+    }
+    let n = generated.len() as f64;
+    Some((d2 / n, a2 / n))
 }
 
 const METHODS: [Method; 3] = [Method::Dcs, Method::MeanFit, Method::Nearest];
@@ -267,10 +405,40 @@ pub fn evaluate_errors(
             })?),
             None => None,
         };
+        // The test demo and its truth at the model's samples, for the grasp
+        // measures (the synthetic hand only).
+        let mut grasp_frames = [None, None];
+        if grasp_joints(&model.joints).is_some() {
+            for (slot, demo) in grasp_frames.iter_mut().zip([Some(d), truth_demo]) {
+                if let Some(DemoRef::Chain(c)) = demo {
+                    *slot = Some(crate::human::resample_frames(
+                        &c.t,
+                        &c.frames,
+                        model.shape.samples,
+                    )?);
+                }
+            }
+            if let [Some(a), Some(t)] = &grasp_frames
+                && let Some(e) = grasp_errors(a, t, &model.joints)
+            {
+                out.grasp_noise.push(e);
+            }
+        }
         for (k, m) in METHODS.iter().enumerate() {
             let b = model.coefficients(*m, &inputs)?;
             let g = model.place(&b, &req.start, &req.end, None)?;
             out.data[k].push(trajectory_error(model, &g, d)?);
+            if let (Trajectory::Chain(gc), Some(actual)) = (&g, &grasp_frames[0]) {
+                if let Some(e) = grasp_errors(&gc.frames, actual, &model.joints) {
+                    out.grasp[k].push(e);
+                }
+                if let Some(e) = grasp_frames[1]
+                    .as_ref()
+                    .and_then(|t| grasp_errors(&gc.frames, t, &model.joints))
+                {
+                    out.grasp_truth[k].push(e);
+                }
+            }
             if let Some(t) = truth_demo {
                 out.truth[k].push(trajectory_error(model, &g, t)?);
             }
@@ -304,6 +472,25 @@ fn report(
             noise: ErrorStats::of(&errors.noise),
         }
     });
+    let grasp = (!errors.grasp[0].is_empty()).then(|| {
+        let m = GraspErrors::of(&errors.grasp[0]);
+        GraspReport {
+            tip_distance_rmse_px: m.tip_distance_rmse_px,
+            index_direction_rmse_deg: m.index_direction_rmse_deg,
+            baselines: GraspBaselines {
+                mean_fit: GraspErrors::of(&errors.grasp[1]),
+                nearest: GraspErrors::of(&errors.grasp[2]),
+            },
+            truth: (!errors.grasp_truth[0].is_empty()).then(|| GraspTruth {
+                model: GraspErrors::of(&errors.grasp_truth[0]),
+                baselines: GraspBaselines {
+                    mean_fit: GraspErrors::of(&errors.grasp_truth[1]),
+                    nearest: GraspErrors::of(&errors.grasp_truth[2]),
+                },
+                noise: GraspErrors::of(&errors.grasp_noise),
+            }),
+        }
+    });
     let (folds, repeats, demos, constraints, synthetic, seed) = meta;
     CvReport {
         mean_error: m.mean_error,
@@ -318,6 +505,7 @@ fn report(
             nearest: ErrorStats::of(&errors.data[2]),
         },
         truth_error,
+        grasp,
         folds,
         repeats,
         tests: errors.data[0].len(),

@@ -1,4 +1,4 @@
-use super::eval::{cross_validate, evaluate, trajectory_error};
+use super::eval::{cross_validate, evaluate, grasp_errors, trajectory_error};
 use super::*;
 use crate::human::Components;
 use crate::synth::{self, MovementClass, SynthOptions, SynthSet};
@@ -240,6 +240,7 @@ fn cv_report_has_the_issue_fields() {
     }
     assert_eq!(r.explained.len(), r.components);
     assert!(r.mean_error.is_finite() && r.std_error >= 0.0);
+    assert!(v.get("grasp").is_none(), "grasp measures only for the hand");
     assert!(
         cross_validate(&set, None, None, &small_opts(), 1, 1, 0, &mut |_, _| {})
             .unwrap_err()
@@ -288,6 +289,59 @@ fn grasp_uses_the_hand_tree_and_its_constraints() {
     };
     assert_eq!(links.len(), 8);
     assert_eq!(m.shape.align.rotation, RotationFreedom::AboutZ);
+    let r = evaluate(&m, &set, Some(&s.constraints), None).unwrap();
+    let g = r.grasp.expect("grasp measures for the hand");
+    for e in [g.baselines.mean_fit, g.baselines.nearest] {
+        assert!(e.tip_distance_rmse_px.is_finite() && e.index_direction_rmse_deg.is_finite());
+    }
+    assert!(g.tip_distance_rmse_px >= 0.0 && g.index_direction_rmse_deg < 180.0);
+    let v = serde_json::to_value(&r).unwrap();
+    assert!(v["grasp"]["tip_distance_rmse_px"].is_f64());
+    assert!(v["grasp"]["baselines"]["nearest"]["index_direction_rmse_deg"].is_f64());
+}
+
+#[test]
+fn grasp_errors_on_a_hand_made_case() {
+    let joints: Vec<String> = [
+        "wrist", "thumb1", "thumb2", "thumb3", "thumb4", "index1", "index2", "index3", "index4",
+    ]
+    .map(String::from)
+    .to_vec();
+    let v = |x: f64, y: f64| Vector3::new(x, y, 0.0);
+    // Wrist at the origin, the arm (wrist -> index1) along +x, index3 at
+    // (20, 0); `tip` is index4 and `thumb` thumb4.
+    let hand = |tip: Vector3<f64>, thumb: Vector3<f64>| {
+        vec![
+            v(0.0, 0.0),
+            v(5.0, 5.0),
+            v(10.0, 8.0),
+            v(15.0, 10.0),
+            thumb,
+            v(10.0, 0.0),
+            v(15.0, 0.0),
+            v(20.0, 0.0),
+            tip,
+        ]
+    };
+    let actual = vec![
+        hand(v(30.0, 0.0), v(30.0, 10.0)), // tip along the arm (0°), tips 10 apart
+        hand(v(30.0, 0.0), v(30.0, 10.0)),
+        hand(v(10.0, 0.1), v(10.0, 5.1)), // tip at ~+179.4°, tips 5 apart
+    ];
+    let a30 = 30f64.to_radians();
+    let tip30 = v(20.0 + 10.0 * a30.cos(), 10.0 * a30.sin());
+    let generated = vec![
+        hand(tip30, tip30 + v(0.0, 14.0)), // +30°, tips 14 apart: errors 30°, 4
+        hand(v(30.0, 0.0), v(30.0, 10.0)), // exact
+        hand(v(10.0, -0.1), v(10.0, 4.9)), // ~-179.4°: 1.15° across ±180°, not 358.9°
+    ];
+    let (d2, a2) = grasp_errors(&generated, &actual, &joints).unwrap();
+    let wrap = 2.0 * (0.1f64 / 10.0).atan().to_degrees();
+    assert!((d2 - 16.0 / 3.0).abs() < 1e-9, "{d2}");
+    assert!((a2 - (900.0 + wrap * wrap) / 3.0).abs() < 1e-9, "{a2}");
+    // Joints without the hand's names give no measure.
+    assert!(grasp_errors(&actual, &actual, &joints[..4]).is_none());
+    assert_eq!(grasp_errors(&actual, &actual, &joints), Some((0.0, 0.0)));
 }
 
 /// Measurements for EVALUATION.md (slow): `cargo test -p mimic-learner --release
