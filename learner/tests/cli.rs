@@ -115,6 +115,42 @@ fn synth_fit_generate_eval_cv() {
         g.lines().filter(|l| l.starts_with("generated,")).count(),
         90
     );
+    // The chain's end effector (the wrist) alone: the last point of each pose.
+    let wrist = |pose: &str| pose.rsplit(';').next().unwrap().to_owned();
+    let (ws, we) = (wrist(&start), wrist(&end));
+    ok(
+        &d,
+        &[
+            "generate",
+            "--model",
+            "m.json",
+            "--start",
+            &ws,
+            "--end",
+            &we,
+            "--samples",
+            "12",
+            "--out",
+            "gw.csv",
+        ],
+    );
+    let g = std::fs::read_to_string(d.join("gw.csv")).unwrap();
+    let wrists: Vec<Vec<f64>> = g
+        .lines()
+        .filter(|l| l.starts_with("generated,") && l.contains(",wrist,"))
+        .map(|l| l.split(',').skip(3).map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(wrists.len(), 12);
+    let parse = |p: &str| -> Vec<f64> { p.split(',').map(|v| v.parse().unwrap()).collect() };
+    for (got, want) in [(&wrists[0], parse(&ws)), (&wrists[11], parse(&we))] {
+        let dist = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        assert!(dist < 0.05, "wrist {got:?} is {dist} from {want:?}");
+    }
     // Outside the training range: answered, with a warning.
     let far = end
         .rsplit_once(';')

@@ -171,8 +171,9 @@ pub struct GenerateArgs {
     /// The model (from `fit`).
     #[arg(long, value_name = "MODEL.json")]
     pub model: PathBuf,
-    /// Start: `X,Y[,Z]` (points); chains: one `X,Y,Z` per joint in the
-    /// model's order, separated by `;`.
+    /// Start: `X,Y[,Z]` (points); chains: one `X,Y,Z`, the end effector
+    /// (last joint; the base stays at the training demos' mean), or the full
+    /// pose, one `X,Y,Z` per joint in the model's order, separated by `;`.
     #[arg(long, value_name = "X,Y[,Z]", allow_hyphen_values = true)]
     pub start: String,
     /// End, as --start.

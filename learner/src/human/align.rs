@@ -259,7 +259,7 @@ fn cost(terms: &[Term], r: &Rotation3<f64>, s: f64) -> f64 {
 
 /// The best proper rotation taking vectors `a` onto `b` in the least-squares
 /// sense (Kabsch), or about z only.
-fn best_rotation(
+pub(crate) fn best_rotation(
     pairs: impl Iterator<Item = (Vector3<f64>, Vector3<f64>)>,
     freedom: RotationFreedom,
 ) -> Rotation3<f64> {

@@ -40,7 +40,17 @@
 //! - **Chains** are generated from full start and end poses (one position per
 //!   joint): the direction representation has no base translation (the paper's
 //!   representation), so a chain model places the base at the requested start
-//!   base and keeps it there.
+//!   base and keeps it there; or from the **end effector** alone (the last
+//!   joint, e.g. the wrist: one start and one end point, the issue's
+//!   `--start X,Y,Z`). Then the base stays where the training demos had it
+//!   ([`HumanModel::base`], their mean first-frame base), the endpoint
+//!   constraints are the requested points relative to it (as in training),
+//!   and the generated shape, built out from the base with the mean link
+//!   lengths, is rotated (and, if the alignment scales, scaled in arc length)
+//!   about the base so that its end effector passes through the requested
+//!   points as closely as possible in the least-squares sense (see
+//!   [`HumanModel::place_effector`]). A point farther from the base than the
+//!   chain reaches is answered with a warning and the closest placement.
 //! - **Nearest** uses the neighbour's PCA reconstruction (its `q` kept
 //!   components), not its raw noisy samples.
 
@@ -54,14 +64,14 @@ mod tests;
 
 use std::collections::BTreeMap;
 
-use nalgebra::Vector3;
+use nalgebra::{Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::dcs::{self, Dcs, DcsConfig, DcsError, ErrorTarget, InputScaling, OutputMode, Support};
 use crate::demos::{ChainDemo, ConstraintTable, DemoError, DemoSet, PointDemo};
 use crate::human::{
     DirectionPath, HumanError, Links, RotationFreedom, Shape, ShapeKind, ShapeModel, ShapeOptions,
-    resample_frames, resample_points,
+    Similarity, resample_frames, resample_points,
 };
 
 /// Version of the [`HumanModel`] file format. Readers refuse other versions.
@@ -349,13 +359,20 @@ pub struct HumanModel {
     pub seed: u64,
     /// The options of the fit.
     pub options: FitOptions,
+    /// Chains: the mean base (first joint) position of the training demos'
+    /// first frames, where end-effector requests keep the base; points, and
+    /// chain models written before it was stored: `None` (such a chain model
+    /// generates from full poses only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<[f64; 3]>,
 }
 
 /// What to generate.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct GenerateRequest {
-    /// The start: one point (points) or one position per joint in
-    /// [`HumanModel::joints`] order (chains).
+    /// The start: one point (points); chains: one position per joint in
+    /// [`HumanModel::joints`] order (the full pose), or one point, the end
+    /// effector (the last joint; see the [module documentation](self)).
     pub start: Vec<Vector3<f64>>,
     /// The end, likewise.
     pub end: Vec<Vector3<f64>>,
@@ -593,6 +610,7 @@ impl HumanModel {
             training,
             ends,
             durations,
+            base,
         } = fit_shape(demos, opts)?;
         let use_ends = match opts.endpoints {
             Endpoints::Auto => constraints.is_none(),
@@ -668,6 +686,7 @@ impl HumanModel {
             synthetic: opts.synthetic.clone(),
             seed,
             options: opts.clone(),
+            base,
         })
     }
 
@@ -747,9 +766,55 @@ impl HumanModel {
         }
     }
 
+    /// Whether `start` and `end` ask a chain model for its end effector only
+    /// (one point each) rather than full poses.
+    pub fn is_effector_request(&self, start: &[Vector3<f64>], end: &[Vector3<f64>]) -> bool {
+        self.kind == DemoKind::Chain && self.joints.len() > 1 && start.len() == 1 && end.len() == 1
+    }
+
+    /// The base position end-effector requests keep (chains), or an error
+    /// asking to refit a model written before it was stored.
+    pub fn base_position(&self) -> Result<Vector3<f64>, ModelError> {
+        match (self.kind, self.base) {
+            (DemoKind::Chain, Some([x, y, z])) if [x, y, z].iter().all(|v| v.is_finite()) => {
+                Ok(Vector3::new(x, y, z))
+            }
+            (DemoKind::Chain, _) => Err(ModelError::BadRequest {
+                problem: format!(
+                    "this chain model has no stored base position (it was written by an older mimic-learner): refit it to generate from end-effector points, or give full start and end poses, one X,Y,Z per joint ({}) separated by `;`",
+                    self.joints.join(";")
+                ),
+            }),
+            (DemoKind::Points, _) => Err(ModelError::BadRequest {
+                problem: "a point model has no chain base".into(),
+            }),
+        }
+    }
+
+    /// Chains: how far the end effector (the last joint) can be from the base
+    /// with the model's mean link lengths (the sum along the path of links
+    /// from the base to it).
+    pub fn reach(&self) -> Option<f64> {
+        let ShapeKind::Chain { links } = &self.shape.kind else {
+            return None;
+        };
+        let mut j = links.joints().checked_sub(1)?;
+        let mut total = 0.0;
+        // Each joint but the base is the child of exactly one link; walk up.
+        for _ in 0..links.len() {
+            let Some(k) = links.pairs().iter().position(|&(_, c)| c == j) else {
+                break;
+            };
+            total += self.shape.lengths.get(k).copied().unwrap_or(0.0);
+            j = links.pairs()[k].0;
+        }
+        Some(total)
+    }
+
     fn check_ends(&self, req: &GenerateRequest) -> Result<(), ModelError> {
         let want = match self.kind {
             DemoKind::Points => 1,
+            DemoKind::Chain if self.is_effector_request(&req.start, &req.end) => 1,
             DemoKind::Chain => self.joints.len(),
         };
         for (what, v) in [("start", &req.start), ("end", &req.end)] {
@@ -757,8 +822,10 @@ impl HumanModel {
                 let need = match self.kind {
                     DemoKind::Points => format!("one {}D point", self.dim),
                     DemoKind::Chain => format!(
-                        "one position per joint ({}), {want} in all",
-                        self.joints.join(";")
+                        "either one position per joint ({}), {} in all, for both start and end, or one end-effector ({}) position for both",
+                        self.joints.join(";"),
+                        self.joints.len(),
+                        self.joints.last().map_or("last joint", String::as_str)
                     ),
                 };
                 return Err(ModelError::BadRequest {
@@ -793,9 +860,33 @@ impl HumanModel {
                 known,
             });
         }
-        let ends = demo_endpoints(&req.start, &req.end, self.kind, 3);
-        let mut out = Vec::with_capacity(self.constraints.len());
         let mut warnings = Vec::new();
+        let ends = if self.is_effector_request(&req.start, &req.end) {
+            let base = self.base_position()?;
+            let reach = self.reach().unwrap_or(f64::INFINITY);
+            let effector = self.joints.last().map_or("end effector", String::as_str);
+            let mut ends = Vec::with_capacity(6);
+            for (what, p) in [("start", req.start[0]), ("end", req.end[0])] {
+                let rel = p - base;
+                if rel.norm() > reach {
+                    warnings.push(format!(
+                        "the {what} {effector} ({}, {}, {}) is {:.4} from the base ({}, {}, {}), farther than the chain reaches ({reach:.4}): generated with the closest placement",
+                        p.x,
+                        p.y,
+                        p.z,
+                        rel.norm(),
+                        base.x,
+                        base.y,
+                        base.z
+                    ));
+                }
+                ends.extend(rel.iter().copied());
+            }
+            ends
+        } else {
+            demo_endpoints(&req.start, &req.end, self.kind, 3)
+        };
+        let mut out = Vec::with_capacity(self.constraints.len());
         for c in &self.constraints {
             let v = match (req.constraints.get(&c.name), endpoint_binding(&c.name)) {
                 (Some(v), _) => *v,
@@ -885,7 +976,9 @@ impl HumanModel {
         })
     }
 
-    /// The shape of `b` placed on `start` and `end`, at `samples` samples.
+    /// The shape of `b` placed on `start` and `end`, at `samples` samples
+    /// (chains: full poses, or end-effector points, see
+    /// [`HumanModel::place_effector`]).
     pub fn place(
         &self,
         b: &[f64],
@@ -910,7 +1003,11 @@ impl HumanModel {
             .collect();
         match self.shape.shape(b)? {
             Shape::Directions(d) => {
-                let mut frames = self.shape.place_chain(&d, start, end)?;
+                let mut frames = if self.is_effector_request(start, end) {
+                    self.place_effector(&d, &start[0], &end[0])?
+                } else {
+                    self.shape.place_chain(&d, start, end)?
+                };
                 if want != n {
                     frames = resample_frames(&t, &frames, want)?;
                 }
@@ -942,6 +1039,94 @@ impl HumanModel {
                 }))
             }
         }
+    }
+
+    /// A canonical chain shape placed for end-effector points `start` and `end`:
+    /// built out from the stored base ([`HumanModel::base_position`]) with the
+    /// mean link lengths, then rotated about the base (and, if the model's
+    /// alignment scales, scaled in arc length about the first sample as in
+    /// [`Similarity::apply_directions`]) to minimise
+    /// `|e₀ − start|² + |e₁ − end|²`, `e₀, e₁` the end effector at the first
+    /// and last sample (a least-squares two-vector rotation for each scale,
+    /// the scale searched on a log grid and refined by golden section). The
+    /// base stays at the stored position in every sample. Returns the joint
+    /// positions of every sample.
+    pub fn place_effector(
+        &self,
+        canonical: &DirectionPath,
+        start: &Vector3<f64>,
+        end: &Vector3<f64>,
+    ) -> Result<Vec<Vec<Vector3<f64>>>, ModelError> {
+        let ShapeKind::Chain { links } = &self.shape.kind else {
+            return Err(ModelError::BadModel {
+                problem: "an end-effector placement needs a chain model".into(),
+            });
+        };
+        let base = self.base_position()?;
+        let (ps, pe) = (start - base, end - base);
+        let last = links.joints() - 1;
+        let ends = canonical.select_samples(&[0, canonical.samples() - 1])?;
+        let lengths = &self.shape.lengths;
+        let freedom = self.shape.align.rotation;
+        let fit = |scale: f64| -> Result<(Rotation3<f64>, f64), ModelError> {
+            let scaled = Similarity {
+                angles: [0.0; 3],
+                scale,
+            }
+            .apply_directions(&ends);
+            let f = scaled.to_frames(links, Vector3::zeros(), lengths)?;
+            let (e0, e1) = (f[0][last], f[1][last]);
+            let r = crate::human::align::best_rotation([(e0, ps), (e1, pe)].into_iter(), freedom);
+            let cost = (r * e0 - ps).norm_squared() + (r * e1 - pe).norm_squared();
+            Ok((r, cost))
+        };
+        let scale = if self.shape.align.scale {
+            // Log grid over [1/4, 4], then golden section between the best
+            // point's neighbours.
+            let steps = 32;
+            let (lo, hi) = (0.25f64.ln(), 4.0f64.ln());
+            let at = |k: usize| lo + (hi - lo) * k as f64 / steps as f64;
+            let mut best = (0, f64::INFINITY);
+            for k in 0..=steps {
+                let c = fit(at(k).exp())?.1;
+                if c < best.1 {
+                    best = (k, c);
+                }
+            }
+            let (mut a, mut b) = (at(best.0.saturating_sub(1)), at((best.0 + 1).min(steps)));
+            let g = (5f64.sqrt() - 1.0) / 2.0;
+            let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+            let (mut f1, mut f2) = (fit(x1.exp())?.1, fit(x2.exp())?.1);
+            for _ in 0..40 {
+                if f1 < f2 {
+                    b = x2;
+                    (x2, f2) = (x1, f1);
+                    x1 = b - g * (b - a);
+                    f1 = fit(x1.exp())?.1;
+                } else {
+                    a = x1;
+                    (x1, f1) = (x2, f2);
+                    x2 = a + g * (b - a);
+                    f2 = fit(x2.exp())?.1;
+                }
+            }
+            let mid = (0.5 * (a + b)).exp();
+            if fit(mid)?.1 <= best.1 {
+                mid
+            } else {
+                at(best.0).exp()
+            }
+        } else {
+            1.0
+        };
+        let (r, _) = fit(scale)?;
+        let r_scaled = Similarity {
+            angles: [0.0; 3],
+            scale,
+        }
+        .apply_directions(canonical);
+        let placed = r_scaled.map(|_, _, u| r * u);
+        Ok(placed.to_frames(links, base, lengths)?)
     }
 
     /// The canonical (unplaced) shape of `b` as joint or point tracks, for
@@ -1025,10 +1210,12 @@ struct ShapeFit {
     training: Vec<crate::human::TrainingShape>,
     ends: Vec<Vec<f64>>,
     durations: Vec<f64>,
+    base: Option<[f64; 3]>,
 }
 
 fn fit_shape(demos: &DemoSet, opts: &FitOptions) -> Result<ShapeFit, ModelError> {
     let mut shape_opts = opts.shape;
+    let mut base = None;
     let (kind, joints, dim, shape, training, ends, durations) = match demos {
         DemoSet::Points(d) => {
             let dim = d.first().map_or(3, |d| d.dim);
@@ -1075,6 +1262,12 @@ fn fit_shape(demos: &DemoSet, opts: &FitOptions) -> Result<ShapeFit, ModelError>
                 .map(|d| demo_endpoints(&d.frames[0], &d.frames[d.len() - 1], DemoKind::Chain, 3))
                 .collect();
             let durations = selected.iter().map(|d| duration(&d.t)).collect();
+            let mean_base = selected
+                .iter()
+                .map(|d| d.frames[0][0])
+                .sum::<Vector3<f64>>()
+                / selected.len().max(1) as f64;
+            base = Some([mean_base.x, mean_base.y, mean_base.z]);
             (DemoKind::Chain, joints, 3, shape, training, ends, durations)
         }
     };
@@ -1086,6 +1279,7 @@ fn fit_shape(demos: &DemoSet, opts: &FitOptions) -> Result<ShapeFit, ModelError>
         training,
         ends,
         durations,
+        base,
     })
 }
 

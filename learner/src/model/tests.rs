@@ -1,6 +1,6 @@
 use super::eval::{cross_validate, evaluate, grasp_errors, trajectory_error};
 use super::*;
-use crate::human::Components;
+use crate::human::{Components, angle_between};
 use crate::synth::{self, MovementClass, SynthOptions, SynthSet};
 
 fn synth_set(class: MovementClass, count: usize, noise_deg: f64) -> SynthSet {
@@ -362,4 +362,94 @@ fn timing() {
     for c in &m.smoothing {
         println!("{:?} {}", c.candidate, c.inner_rms);
     }
+}
+
+#[test]
+fn free_chain_model_generates_from_end_effector_points() {
+    let s = synth_set(MovementClass::Free, 30, 1.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let m = HumanModel::fit(&set, None, &small_opts(), 1).unwrap();
+    let base = m.base_position().unwrap();
+    let reach = m.reach().unwrap();
+    let mut worst: f64 = 0.0;
+    for k in [3, 7, 12, 20] {
+        let d = &s.truth[k];
+        let (start, end) = (d.frames[0][2], d.frames[d.len() - 1][2]);
+        let req = GenerateRequest {
+            start: vec![start],
+            end: vec![end],
+            constraints: BTreeMap::new(),
+            samples: Some(25),
+        };
+        let g = m.generate(&req).unwrap();
+        assert!(g.warnings.is_empty(), "{:?}", g.warnings);
+        // The endpoint constraints are the wrist relative to the base.
+        let want: Vec<f64> = (start - base)
+            .iter()
+            .chain((end - base).iter())
+            .copied()
+            .collect();
+        for (a, b) in g.inputs.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let Trajectory::Chain(c) = &g.demo else {
+            panic!("not a chain")
+        };
+        assert_eq!(c.len(), 25);
+        assert!(c.frames.iter().all(|f| (f[0] - base).norm() < 1e-12));
+        let (first, last) = (&c.frames[0], &c.frames[c.len() - 1]);
+        let err = (first[2] - start).norm().max((last[2] - end).norm());
+        worst = worst.max(err);
+        eprintln!("demo {k}: wrist off by {err:.5}");
+        assert!(err < 0.03, "demo {k}: wrist off by {err} (reach {reach})");
+    }
+    eprintln!("end-effector placement: worst start/end error {worst:.5} (reach {reach:.4})");
+
+    // Too far: answered with a warning and the closest placement, the wrist
+    // stretched toward the requested point.
+    let d = &s.truth[7];
+    let far = base + (d.frames[d.len() - 1][2] - base).normalize() * (2.0 * reach);
+    let req = GenerateRequest {
+        start: vec![d.frames[0][2]],
+        end: vec![far],
+        constraints: BTreeMap::new(),
+        samples: Some(10),
+    };
+    let g = m.generate(&req).unwrap();
+    assert!(
+        g.warnings
+            .iter()
+            .any(|w| w.contains("farther than the chain reaches")),
+        "{:?}",
+        g.warnings
+    );
+    let Trajectory::Chain(c) = &g.demo else {
+        panic!("not a chain")
+    };
+    let tip = c.frames[c.len() - 1][2] - base;
+    assert!(tip.norm() <= reach + 1e-9);
+    assert!(angle_between(&tip, &(far - base)).to_degrees() < 30.0);
+
+    // A half-and-half request, and a model written before the base was kept.
+    let mixed = GenerateRequest {
+        start: vec![d.frames[0][2]],
+        end: d.frames[d.len() - 1].clone(),
+        ..GenerateRequest::default()
+    };
+    let e = m.generate(&mixed).unwrap_err().to_string();
+    assert!(e.contains("one end-effector (wrist) position"), "{e}");
+    let mut old = serde_json::to_value(&m).unwrap();
+    old.as_object_mut().unwrap().remove("base");
+    let old = HumanModel::from_json(&old.to_string()).unwrap();
+    let e = old
+        .generate(&GenerateRequest {
+            samples: None,
+            ..req
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("refit") && e.contains("shoulder;elbow;wrist"),
+        "{e}"
+    );
 }
