@@ -1,11 +1,16 @@
 //! Proves with a counting global allocator that the per-cycle calls of the
 //! simulator never touch the heap: `forward`, `inverse_all`, `inverse_nearest`,
-//! `SimArm::step` (also while faulted and on bad input) and the readers.
+//! `SimArm::step` (also while faulted and on bad input) and the readers; and the
+//! camera's per-frame calls: `Renderer::render` (also across cache rebuilds) and
+//! the fast mode's `Camera::observe_marker`.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use mimic_sim::{IkSolutions, Joints, Kinematics, Pose, SimArm, SimConfig};
+use mimic_sim::{
+    CameraConfig, EePlane, IkSolutions, Joints, Kinematics, Pose, Renderer, Scene, SimArm,
+    SimConfig,
+};
 
 /// Counts allocations made on the current thread (a thread-local, so that the test
 /// harness's own threads do not disturb the count).
@@ -91,5 +96,34 @@ fn per_cycle_calls_do_not_allocate() {
     });
     assert_eq!(n, 0, "{n} heap allocations in the per-cycle calls");
     // The counter itself works.
+    assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);
+}
+
+#[test]
+fn per_frame_calls_do_not_allocate() {
+    let mut r = Renderer::new(&CameraConfig::default()).unwrap();
+    let mut scene = Scene::default();
+    let mut out = vec![0u8; r.frame_len()];
+    let cam = *r.camera();
+    let z = EePlane::default().z() + scene.marker().offset;
+    let n = allocations_during(|| {
+        let mut acc = 0.0;
+        for k in 0..20u64 {
+            let x = 0.45 + 0.35 * (k as f64 / 20.0);
+            let centre = [x, 0.3 * (k as f64).sin(), z];
+            if k % 5 == 0 {
+                let id = scene.add(x, -0.3, 0.03, 0.1).unwrap();
+                if k % 10 == 0 {
+                    scene.remove(id).unwrap();
+                }
+            }
+            r.render(&scene, centre, k, &mut out).unwrap();
+            acc += cam.observe_marker(&scene, centre, k).u;
+        }
+        let _ = r.render(&scene, [0.6, 0.0, z], 0, &mut out[1..]);
+        std::hint::black_box(acc);
+    });
+    assert_eq!(n, 0, "{n} heap allocations per frame");
+    assert!(r.cache_rebuilds() > 2);
     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);
 }
