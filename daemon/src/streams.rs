@@ -230,25 +230,25 @@ impl Journal {
     /// Appends everything waiting to `out`. Bounded: at most twice the
     /// buffers' worth per call.
     pub fn drain(&mut self, out: &mut JournalBatch) -> Result<(), ClientError> {
-        let prefix = self.prefix.clone();
+        let prefix = self.prefix.as_str();
         drain_into(
             &self.states,
             &mut out.states,
-            &prefix,
+            prefix,
             services::JOURNAL_STATE,
             |s| s.header.check(),
         )?;
         drain_into(
             &self.events,
             &mut out.events,
-            &prefix,
+            prefix,
             services::JOURNAL_EVENTS,
             |e| e.header.check(),
         )?;
         drain_into(
             &self.commands,
             &mut out.commands,
-            &prefix,
+            prefix,
             services::JOURNAL_COMMANDS,
             |c| c.header.check(),
         )
