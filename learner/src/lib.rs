@@ -29,3 +29,4 @@ pub mod human;
 pub mod model;
 pub mod perception;
 pub mod synth;
+pub mod transfer;

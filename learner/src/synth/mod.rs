@@ -68,6 +68,7 @@
 mod arm;
 mod grasp;
 mod minjerk;
+pub mod table;
 
 pub use minjerk::{ViaPath, minimum_jerk};
 

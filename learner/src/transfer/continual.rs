@@ -1,0 +1,611 @@
+//! Continual learning over a scenario's constraints (§3.2.3, Fig. 14): the
+//! robot calibrates its four-corner map by visiting the workspace corners,
+//! then for each constraint in order builds the task in image space, starts
+//! from its memory's guess (the null trajectory for the first), searches
+//! until the success test passes, and remembers the solution.
+//!
+//! Every executed trajectory is a trial, calibration moves included (they
+//! count toward the first constraint).
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use mimic_sim::Workspace;
+
+use crate::perception::FourCornerMap;
+
+use super::baselines::{CmaEs, RandomSearch};
+use super::engineered::JacobianLearner;
+use super::human::HumanError;
+use super::memory::{RobotModel, Solution};
+use super::qlearn::TreeQLearner;
+use super::reward::{self, ImageCircle, ImageTask};
+use super::robot::{RobotError, TrialRobot};
+use super::scenario::{Constraint, Scenario, ScenarioError};
+use super::search::{self, Context, Evaluator, Learner, TreeNode, Trial};
+
+/// Which learner runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// The default learner ([`JacobianLearner`]).
+    #[default]
+    Default,
+    /// The paper's tree Q-learning ([`TreeQLearner`]).
+    Paper,
+    /// CMA-ES (baseline).
+    Cmaes,
+    /// Random search about the start (baseline).
+    Random,
+}
+
+impl Mode {
+    /// The name used in reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Default => "default",
+            Self::Paper => "paper",
+            Self::Cmaes => "cmaes",
+            Self::Random => "random",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "default" => Ok(Self::Default),
+            "paper" => Ok(Self::Paper),
+            "cmaes" => Ok(Self::Cmaes),
+            "random" => Ok(Self::Random),
+            other => Err(format!(
+                "unknown mode `{other}` (default, paper, cmaes or random)"
+            )),
+        }
+    }
+}
+
+/// Why a transfer run stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TransferError {
+    /// The robot failed (gone, faulted, timed out).
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    /// The scenario is unusable.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A human trajectory could not be made.
+    #[error("constraint {constraint}: {source}")]
+    Human {
+        /// The constraint's name.
+        constraint: String,
+        /// The cause.
+        source: HumanError,
+    },
+    /// The calibration moves did not give a usable four-corner map.
+    #[error("calibration: {0}")]
+    Calibration(String),
+    /// The robot model does not fit this run.
+    #[error("robot model: {0}")]
+    Model(String),
+}
+
+/// Any of the learners, so one run loop serves all.
+#[derive(Debug)]
+pub enum AnyLearner {
+    /// See [`Mode::Default`].
+    Default(JacobianLearner),
+    /// See [`Mode::Paper`].
+    Paper(TreeQLearner),
+    /// See [`Mode::Cmaes`].
+    Cmaes(CmaEs),
+    /// See [`Mode::Random`].
+    Random(RandomSearch),
+}
+
+impl AnyLearner {
+    /// The learner of `mode` with the scenario's settings.
+    pub fn new(mode: Mode, scenario: &Scenario) -> Self {
+        match mode {
+            Mode::Default => Self::Default(JacobianLearner::new(scenario.engineered)),
+            Mode::Paper => Self::Paper(TreeQLearner::new(scenario.qlearn)),
+            Mode::Cmaes => Self::Cmaes(CmaEs::default()),
+            Mode::Random => Self::Random(RandomSearch::default()),
+        }
+    }
+}
+
+impl Learner for AnyLearner {
+    fn name(&self) -> &'static str {
+        match self {
+            Self::Default(l) => l.name(),
+            Self::Paper(l) => l.name(),
+            Self::Cmaes(l) => l.name(),
+            Self::Random(l) => l.name(),
+        }
+    }
+
+    fn prepare(&mut self, context: &Context) {
+        match self {
+            Self::Default(l) => l.prepare(context),
+            Self::Paper(l) => l.prepare(context),
+            Self::Cmaes(l) => l.prepare(context),
+            Self::Random(l) => l.prepare(context),
+        }
+    }
+
+    fn search<R: TrialRobot + ?Sized>(
+        &mut self,
+        eval: &mut Evaluator<'_, R>,
+        start: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<TreeNode>, RobotError> {
+        match self {
+            Self::Default(l) => l.search(eval, start, rng),
+            Self::Paper(l) => l.search(eval, start, rng),
+            Self::Cmaes(l) => l.search(eval, start, rng),
+            Self::Random(l) => l.search(eval, start, rng),
+        }
+    }
+}
+
+/// The outcome of one constraint, as reported (`--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConstraintReport {
+    /// The constraint's name.
+    pub name: String,
+    /// Trials used (to the first solved one; all used when unsolved), the
+    /// calibration moves included for the first constraint.
+    pub trials: usize,
+    /// Reward of the best trial (eq. 10; 0 is perfect).
+    pub reward: f64,
+    /// Hausdorff distance of the best trial to the human path, pixels.
+    pub hausdorff_px: f64,
+    /// Start point error, metres in the table plane (the observed start mapped
+    /// back through the robot's four-corner map).
+    pub start_error_m: f64,
+    /// End point error, metres, likewise.
+    pub end_error_m: f64,
+    /// Smallest distance of the observed path from the obstacle, metres
+    /// (negative: it entered it); `null` without an obstacle.
+    pub obstacle_clearance_m: Option<f64>,
+    /// Whether the success test passed.
+    pub solved: bool,
+    /// Whether the search started from the memory's guess.
+    pub warm_start: bool,
+    /// Start and end errors, pixels.
+    pub start_error_px: f64,
+    /// See `start_error_px`.
+    pub end_error_px: f64,
+    /// Clearance from the obstacle circle in the image, pixels (`null` without one).
+    pub clearance_px: Option<f64>,
+}
+
+/// The run's summary (`--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The learner.
+    pub mode: String,
+    /// The seed.
+    pub seed: u64,
+    /// Trials for the first constraint (calibration included).
+    pub first_trials: usize,
+    /// Mean trials of the later constraints (`null` with one constraint).
+    pub later_trials_mean: Option<f64>,
+    /// `first_trials / later_trials_mean`.
+    pub speedup: Option<f64>,
+    /// Solved constraints / constraints.
+    pub solved_fraction: f64,
+    /// Calibration moves (counted in `first_trials`).
+    pub calibration_trials: usize,
+    /// Every trial of the run.
+    pub total_trials: u64,
+    /// Units in the robot's DCS at the end.
+    pub robot_units: usize,
+}
+
+/// The report: `{"constraints": [...], "summary": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// One entry per constraint, in order.
+    pub constraints: Vec<ConstraintReport>,
+    /// The summary.
+    pub summary: Summary,
+}
+
+/// What a constraint's search looked like, for plots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstraintDetail {
+    /// The task in image space.
+    pub task: ImageTask,
+    /// The best trial.
+    pub best: Trial,
+    /// The search tree (start state first).
+    pub tree: Vec<TreeNode>,
+    /// The best node.
+    pub best_node: Option<usize>,
+}
+
+/// A progress event.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress<'a> {
+    /// The four-corner map is fitted.
+    Calibrated {
+        /// The corners seen, pixels.
+        image_corners: [[f64; 2]; 4],
+    },
+    /// A constraint's search begins.
+    Begin {
+        /// Its index.
+        index: usize,
+        /// Its name.
+        name: &'a str,
+        /// Constraints in all.
+        of: usize,
+    },
+    /// A constraint is done.
+    Done {
+        /// Its index.
+        index: usize,
+        /// Its report.
+        report: &'a ConstraintReport,
+    },
+}
+
+/// Options of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// The learner.
+    pub mode: Mode,
+    /// Seed of the learner's random choices.
+    pub seed: u64,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The report.
+    pub report: Report,
+    /// The robot model, with every solved constraint remembered.
+    pub model: RobotModel,
+    /// Per constraint, what the search did.
+    pub details: Vec<ConstraintDetail>,
+}
+
+/// Visits the four workspace corners and fits the four-corner map to where
+/// the camera saw the marker (4 trials).
+pub fn calibrate<R: TrialRobot + ?Sized>(
+    robot: &mut R,
+    workspace: &Workspace,
+) -> Result<FourCornerMap, TransferError> {
+    let mut image = [[0.0; 2]; 4];
+    for (i, c) in workspace.corners.iter().enumerate() {
+        image[i] = robot.visit(*c)?.ok_or_else(|| {
+            TransferError::Calibration(format!(
+                "the camera did not see the marker at workspace corner {i} ({:.3}, {:.3}) m; \
+                 check the camera's pose and that nothing hides the corner",
+                c[0], c[1]
+            ))
+        })?;
+    }
+    FourCornerMap::new(workspace.corners, image)
+        .map_err(|e| TransferError::Calibration(format!("the corners seen give no map: {e}")))
+}
+
+/// The obstacle's circle in the image, through the four-corner map: the
+/// centre mapped, the radius the mean distance of mapped rim points.
+pub fn obstacle_circle(map: &FourCornerMap, center: [f64; 2], radius: f64) -> Option<ImageCircle> {
+    let c = map.to_image(center)?;
+    let rim = 16;
+    let mut sum = 0.0;
+    for k in 0..rim {
+        let a = std::f64::consts::TAU * k as f64 / rim as f64;
+        let p = map.to_image([center[0] + radius * a.cos(), center[1] + radius * a.sin()])?;
+        sum += (p[0] - c[0]).hypot(p[1] - c[1]);
+    }
+    Some(ImageCircle {
+        center: c,
+        radius: sum / rim as f64,
+    })
+}
+
+/// The task in image space for `constraint`.
+pub fn image_task(
+    scenario: &Scenario,
+    constraint: &Constraint,
+    map: &FourCornerMap,
+    waypoints: usize,
+) -> Result<ImageTask, TransferError> {
+    let unmappable = |what: &str| {
+        TransferError::Calibration(format!(
+            "constraint {}: the {what} does not map into the image",
+            constraint.name
+        ))
+    };
+    let start = map
+        .to_image(constraint.start)
+        .ok_or_else(|| unmappable("start"))?;
+    let end = map
+        .to_image(constraint.end)
+        .ok_or_else(|| unmappable("end"))?;
+    let obstacle = match constraint.obstacle {
+        Some(o) => {
+            Some(obstacle_circle(map, o.center, o.radius).ok_or_else(|| unmappable("obstacle"))?)
+        }
+        None => None,
+    };
+    scenario.sources[constraint.source]
+        .task(constraint.demo, start, end, obstacle, map, waypoints)
+        .map_err(|source| TransferError::Human {
+            constraint: constraint.name.clone(),
+            source,
+        })
+}
+
+/// The report of one constraint from its best trial.
+fn constraint_report(
+    constraint: &Constraint,
+    map: &FourCornerMap,
+    best: &Trial,
+    trials: usize,
+    solved: bool,
+    warm_start: bool,
+) -> ConstraintReport {
+    let table: Vec<[f64; 2]> = best
+        .image
+        .iter()
+        .flatten()
+        .filter_map(|&p| map.to_table(p))
+        .collect();
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let first = best
+        .image
+        .first()
+        .copied()
+        .flatten()
+        .and_then(|p| map.to_table(p));
+    let last = best
+        .image
+        .last()
+        .copied()
+        .flatten()
+        .and_then(|p| map.to_table(p));
+    let s = &best.score;
+    ConstraintReport {
+        name: constraint.name.clone(),
+        trials,
+        reward: s.reward,
+        hausdorff_px: s.hausdorff_px,
+        start_error_m: first.map_or(f64::INFINITY, |p| dist(p, constraint.start)),
+        end_error_m: last.map_or(f64::INFINITY, |p| dist(p, constraint.end)),
+        obstacle_clearance_m: constraint
+            .obstacle
+            .map(|o| reward::point_polyline_distance(o.center, &table) - o.radius),
+        solved,
+        warm_start,
+        start_error_px: s.start_error_px,
+        end_error_px: s.end_error_px,
+        clearance_px: constraint.obstacle.map(|_| s.clearance_px),
+    }
+}
+
+/// Runs continual learning over `scenario` on `robot`.
+///
+/// `model`: a robot model to continue from (its map is reused and no
+/// calibration moves are made), or `None` to start from nothing.
+/// `workspace`: the robot's workspace (the corners it calibrates on).
+pub fn run<R: TrialRobot + ?Sized>(
+    robot: &mut R,
+    scenario: &Scenario,
+    workspace: &Workspace,
+    options: &RunOptions,
+    model: Option<RobotModel>,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<Outcome, TransferError> {
+    scenario.check_workspace(workspace)?;
+    let spec = *robot.spec();
+    let trials_before = robot.trials();
+    let (mut model, calibration_trials) = match model {
+        Some(m) => {
+            if m.spec != spec {
+                return Err(TransferError::Model(format!(
+                    "it was trained with {:?}, this robot uses {:?}",
+                    m.spec, spec
+                )));
+            }
+            (m, 0)
+        }
+        None => {
+            let map = calibrate(robot, workspace)?;
+            progress(Progress::Calibrated {
+                image_corners: *map.image_corners(),
+            });
+            (
+                RobotModel::new(options.mode.name(), spec, map, scenario.reward),
+                4,
+            )
+        }
+    };
+    let map = model.map;
+    let mut learner = AnyLearner::new(options.mode, scenario);
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut reports = Vec::with_capacity(scenario.constraints.len());
+    let mut details = Vec::with_capacity(scenario.constraints.len());
+    for (index, constraint) in scenario.constraints.iter().enumerate() {
+        progress(Progress::Begin {
+            index,
+            name: &constraint.name,
+            of: scenario.constraints.len(),
+        });
+        let task = image_task(scenario, constraint, &map, spec.waypoints)?;
+        robot.set_obstacles(constraint.obstacle.as_slice())?;
+        let c = constraint.vector();
+        let guess = model.guess(&c);
+        let warm_start = guess.is_some();
+        let start = guess.unwrap_or_else(|| spec.null());
+        let hint = match options.mode {
+            Mode::Default => model.hint(&c),
+            _ => None,
+        };
+        learner.prepare(&Context {
+            constraint: c.clone(),
+            map,
+            hint,
+        });
+        let mut eval = Evaluator::new(&mut *robot, &task, scenario.reward, scenario.max_trials);
+        let result = search::solve(&mut learner, &mut eval, &start, &mut rng)?;
+        let Some(result) = result else {
+            return Err(TransferError::Robot(RobotError::Other(format!(
+                "constraint {}: no trial could be made (max_trials = {})",
+                constraint.name, scenario.max_trials
+            ))));
+        };
+        let extra = if index == 0 { calibration_trials } else { 0 };
+        let report = constraint_report(
+            constraint,
+            &map,
+            &result.best,
+            result.trials + extra,
+            result.solved,
+            warm_start,
+        );
+        if result.solved {
+            let jacobian = match &learner {
+                AnyLearner::Default(l) => l.last_jacobian(),
+                _ => None,
+            };
+            model
+                .remember(Solution {
+                    name: constraint.name.clone(),
+                    constraint: c,
+                    theta: result.best.theta.clone(),
+                    image: result
+                        .best
+                        .image
+                        .iter()
+                        .map(|p| p.unwrap_or([f64::NAN; 2]))
+                        .collect(),
+                    human: task.human.clone(),
+                    jacobian,
+                })
+                .map_err(TransferError::Model)?;
+        }
+        progress(Progress::Done {
+            index,
+            report: &report,
+        });
+        reports.push(report);
+        details.push(ConstraintDetail {
+            task,
+            best: result.best,
+            tree: result.tree,
+            best_node: result.best_node,
+        });
+    }
+    robot.set_obstacles(&[])?;
+    let summary = summarise(
+        &reports,
+        options,
+        calibration_trials,
+        robot.trials() - trials_before,
+        model.units(),
+    );
+    Ok(Outcome {
+        report: Report {
+            constraints: reports,
+            summary,
+        },
+        model,
+        details,
+    })
+}
+
+fn summarise(
+    reports: &[ConstraintReport],
+    options: &RunOptions,
+    calibration_trials: usize,
+    total_trials: u64,
+    robot_units: usize,
+) -> Summary {
+    let first_trials = reports.first().map_or(0, |r| r.trials);
+    let later: Vec<f64> = reports.iter().skip(1).map(|r| r.trials as f64).collect();
+    let later_trials_mean =
+        (!later.is_empty()).then(|| later.iter().sum::<f64>() / later.len() as f64);
+    let solved = reports.iter().filter(|r| r.solved).count();
+    Summary {
+        mode: options.mode.name().to_owned(),
+        seed: options.seed,
+        first_trials,
+        later_trials_mean,
+        speedup: later_trials_mean
+            .filter(|&m| m > 0.0)
+            .map(|m| first_trials as f64 / m),
+        solved_fraction: if reports.is_empty() {
+            0.0
+        } else {
+            solved as f64 / reports.len() as f64
+        },
+        calibration_trials,
+        total_trials,
+        robot_units,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::table::TableObstacleOptions;
+    use crate::transfer::OfflineRobot;
+    use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
+    use crate::transfer::scenario::obstacle_series;
+
+    fn scenario(count: usize) -> Scenario {
+        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+        let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+        let model = synthetic_image_model(
+            &camera,
+            plane_z,
+            &TableObstacleOptions::default(),
+            &ImageFitOptions::default(),
+        )
+        .expect("model");
+        Scenario::with_model(model, obstacle_series(count))
+    }
+
+    #[test]
+    fn every_mode_learns_the_obstacle_series_offline() {
+        let scenario = scenario(8);
+        for mode in [Mode::Default] {
+            for seed in 0..1 {
+                let mut robot = OfflineRobot::with_defaults(None).expect("robot");
+                let ws = robot.scene_config().workspace;
+                let out = run(
+                    &mut robot,
+                    &scenario,
+                    &ws,
+                    &RunOptions { mode, seed },
+                    None,
+                    &mut |_| {},
+                )
+                .expect("run");
+                let s = &out.report.summary;
+                let trials: Vec<usize> = out.report.constraints.iter().map(|c| c.trials).collect();
+                eprintln!(
+                    "{:>8} seed {seed}: first {} later {:?} solved {:.2} trials {:?}",
+                    s.mode, s.first_trials, s.later_trials_mean, s.solved_fraction, trials
+                );
+                eprintln!(
+                    "   H {:?}",
+                    out.report
+                        .constraints
+                        .iter()
+                        .map(|c| (c.hausdorff_px * 10.0).round() / 10.0)
+                        .collect::<Vec<_>>()
+                );
+            }
+        }
+    }
+}

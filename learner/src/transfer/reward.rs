@@ -1,0 +1,394 @@
+//! The reward of eq. 10, `r = a1 f1(u, v) + a2 f2(v, C)`, in image space.
+//!
+//! - `u`: the human trajectory, `v`: the robot's observed trajectory, both `N`
+//!   image points (pixels) equally spaced in time.
+//! - `f1`, shape similarity. The paper uses the Hausdorff distance. It ignores
+//!   the order of the way points (a path that loops or zig-zags over the human
+//!   curve scores well) and so traps a search; it is kept as the reported
+//!   figure and in the success test. The search uses, by default, the
+//!   time-aligned mean point distance, each term robustly smoothed
+//!   (`sqrt(d² + s²) - s`, quadratic near zero, linear far away):
+//!   [`Similarity::Aligned`]. [`Similarity::Hausdorff`] searches on the
+//!   paper's measure.
+//! - `f2`, constraint satisfaction: the distances of the start and the end
+//!   point from the constraint's start and end (smoothed at the endpoint
+//!   tolerance), and the depth by which the path enters the obstacle circle
+//!   (plus a margin, weighted), all in pixels.
+//!
+//! Both are costs in pixels; the reward is their weighted sum, negated, so
+//! 0 is perfect and larger is better. A way point the camera did not see costs
+//! [`RewardConfig::unseen_px`].
+
+use serde::{Deserialize, Serialize};
+
+/// The obstacle as the learner sees it: a circle in the image (§3.2.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImageCircle {
+    /// Centre (u, v), pixels.
+    pub center: [f64; 2],
+    /// Radius, pixels.
+    pub radius: f64,
+}
+
+/// One imitation task in image space: what the robot should look like doing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageTask {
+    /// The human trajectory `u`, `N` points, pixels.
+    pub human: Vec<[f64; 2]>,
+    /// Where the robot's path must start, pixels.
+    pub start: [f64; 2],
+    /// Where it must end, pixels.
+    pub end: [f64; 2],
+    /// The obstacle circle, if any.
+    pub obstacle: Option<ImageCircle>,
+}
+
+/// Which shape similarity the search optimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Similarity {
+    /// Time-aligned mean robust point distance (default).
+    #[default]
+    Aligned,
+    /// The symmetric Hausdorff distance of the two polylines (the paper's).
+    Hausdorff,
+}
+
+/// Weights and tolerances of the reward and of the success test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// `a1`, weight of the shape term. Default 1.
+    pub shape_weight: f64,
+    /// `a2`, weight of the constraint term. Default 0.15: `f1` is a mean over
+    /// the `N` way points and `f2` a sum of two endpoint terms, so this gives
+    /// each endpoint about three way points' weight (measured: at 1 the
+    /// endpoint directions are 20 times stiffer than the shape's and the
+    /// scalar-reward searches crawl along the valley).
+    pub constraint_weight: f64,
+    /// The similarity the search uses. Default aligned.
+    pub similarity: Similarity,
+    /// Smoothing scale `s` of the aligned distance, pixels: quadratic below
+    /// it, linear above. Default 10 (measured: at 1, an L1-like sum of
+    /// distances, the scalar-reward searches stall in kinked valleys; at 10-20
+    /// they converge).
+    pub smoothing_px: f64,
+    /// Weight of the obstacle penetration within `f2`. Default 1 (with
+    /// `constraint_weight` 0.15: the human path already keeps clear of the
+    /// obstacle, and a stiff penalty walls a search off on the wrong side of
+    /// it, measured); the success test still demands clearance >= 0.
+    pub obstacle_weight: f64,
+    /// Cost of a way point the camera did not see, pixels. Default 100.
+    pub unseen_px: f64,
+    /// Success: start and end each within this of the constraint, pixels.
+    /// Default 3.
+    pub endpoint_tolerance_px: f64,
+    /// Success: Hausdorff distance to the human path at most this, pixels.
+    /// Default 8.
+    pub hausdorff_tolerance_px: f64,
+    /// The path should keep this far outside the obstacle circle, pixels; the
+    /// constraint term charges for entering this margin. Success needs only
+    /// clearance >= 0. Default 2.
+    pub obstacle_margin_px: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            shape_weight: 1.0,
+            constraint_weight: 0.15,
+            similarity: Similarity::Aligned,
+            smoothing_px: 10.0,
+            obstacle_weight: 1.0,
+            unseen_px: 100.0,
+            endpoint_tolerance_px: 3.0,
+            hausdorff_tolerance_px: 8.0,
+            obstacle_margin_px: 2.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// Checks every value (finite, in range), naming the first bad field.
+    pub fn validate(&self) -> Result<(), String> {
+        let fields = [
+            ("shape_weight", self.shape_weight, 0.0),
+            ("constraint_weight", self.constraint_weight, 0.0),
+            ("smoothing_px", self.smoothing_px, 0.0),
+            ("unseen_px", self.unseen_px, 0.0),
+            ("endpoint_tolerance_px", self.endpoint_tolerance_px, 0.0),
+            ("hausdorff_tolerance_px", self.hausdorff_tolerance_px, 0.0),
+            ("obstacle_margin_px", self.obstacle_margin_px, -1.0),
+            ("obstacle_weight", self.obstacle_weight, -1e-12),
+        ];
+        for (name, value, above) in fields {
+            if !(value.is_finite() && value > above && value <= 1e6) {
+                return Err(format!(
+                    "reward.{name} = {value} must be finite and in ({above}, 1e6]"
+                ));
+            }
+        }
+        if self.shape_weight + self.constraint_weight <= 0.0 {
+            return Err("reward weights are both zero".into());
+        }
+        Ok(())
+    }
+}
+
+/// The reward of one observed trajectory and its parts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Score {
+    /// `r` of eq. 10 (negated weighted cost, 0 best).
+    pub reward: f64,
+    /// `f1` as searched ([`RewardConfig::similarity`]), pixels.
+    pub shape_px: f64,
+    /// `f2`, pixels.
+    pub constraint_px: f64,
+    /// Hausdorff distance between the human and the robot path, pixels
+    /// (infinite when nothing was seen).
+    pub hausdorff_px: f64,
+    /// Distance of the robot's start from the required start, pixels.
+    pub start_error_px: f64,
+    /// Distance of the robot's end from the required end, pixels.
+    pub end_error_px: f64,
+    /// Smallest distance of the robot's path from the obstacle circle, pixels
+    /// (negative: inside it); infinite without an obstacle.
+    pub clearance_px: f64,
+    /// Way points not seen.
+    pub unseen: usize,
+    /// The success test: all seen, endpoints within tolerance, Hausdorff
+    /// within tolerance, clearance >= 0.
+    pub solved: bool,
+}
+
+impl Score {
+    /// The score of a trajectory the robot refused: worse than anything seen.
+    pub fn refused(config: &RewardConfig, waypoints: usize) -> Score {
+        let cost = config.unseen_px * waypoints as f64 * 2.0;
+        Score {
+            reward: -(config.shape_weight + config.constraint_weight) * cost,
+            shape_px: cost,
+            constraint_px: cost,
+            hausdorff_px: f64::INFINITY,
+            start_error_px: f64::INFINITY,
+            end_error_px: f64::INFINITY,
+            clearance_px: f64::NEG_INFINITY,
+            unseen: waypoints,
+            solved: false,
+        }
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + t * dx, a[1] + t * dy])
+}
+
+/// Distance from `p` to the polyline `line` (infinite if empty).
+pub fn point_polyline_distance(p: [f64; 2], line: &[[f64; 2]]) -> f64 {
+    match line {
+        [] => f64::INFINITY,
+        [only] => dist(p, *only),
+        _ => line
+            .windows(2)
+            .map(|w| point_segment_distance(p, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// The symmetric Hausdorff distance between two polylines: the largest
+/// distance from a vertex of either to the other polyline (infinite if either
+/// is empty). For polylines this is the exact Hausdorff distance up to the
+/// interior of segments, whose farthest points from a polyline lie within
+/// the segments' own lengths of a vertex.
+pub fn hausdorff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return f64::INFINITY;
+    }
+    let one = |x: &[[f64; 2]], y: &[[f64; 2]]| {
+        x.iter()
+            .map(|&p| point_polyline_distance(p, y))
+            .fold(0.0, f64::max)
+    };
+    one(a, b).max(one(b, a))
+}
+
+/// Scores the observed `v` against `task` (eq. 10).
+///
+/// # Panics
+/// If `observed.len() != task.human.len()` (a programming error).
+pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardConfig) -> Score {
+    assert_eq!(observed.len(), task.human.len(), "way point counts differ");
+    let n = observed.len();
+    let seen: Vec<[f64; 2]> = observed.iter().flatten().copied().collect();
+    let unseen = n - seen.len();
+    if seen.is_empty() {
+        return Score::refused(config, n);
+    }
+    let s = config.smoothing_px;
+    let robust = |d: f64| (d * d + s * s).sqrt() - s;
+    let aligned = observed
+        .iter()
+        .zip(&task.human)
+        .map(|(v, u)| v.map_or(config.unseen_px, |v| robust(dist(v, *u))))
+        .sum::<f64>()
+        / n as f64;
+    let hausdorff_px = hausdorff(&task.human, &seen);
+    let shape_px = match config.similarity {
+        Similarity::Aligned => aligned,
+        Similarity::Hausdorff => hausdorff_px + config.unseen_px * unseen as f64 / n as f64,
+    };
+    let start_error_px = observed[0].map_or(f64::INFINITY, |p| dist(p, task.start));
+    let end_error_px = observed[n - 1].map_or(f64::INFINITY, |p| dist(p, task.end));
+    let clearance_px = match task.obstacle {
+        None => f64::INFINITY,
+        Some(c) => point_polyline_distance(c.center, &seen) - c.radius,
+    };
+    let t = config.endpoint_tolerance_px;
+    let endpoint_cost = |e: f64| {
+        if e.is_finite() {
+            (e * e + t * t).sqrt() - t
+        } else {
+            config.unseen_px
+        }
+    };
+    let penetration = (config.obstacle_margin_px - clearance_px).max(0.0);
+    let constraint_px = endpoint_cost(start_error_px)
+        + endpoint_cost(end_error_px)
+        + config.obstacle_weight * penetration;
+    let reward = -(config.shape_weight * shape_px + config.constraint_weight * constraint_px);
+    let solved = unseen == 0
+        && start_error_px <= config.endpoint_tolerance_px
+        && end_error_px <= config.endpoint_tolerance_px
+        && hausdorff_px <= config.hausdorff_tolerance_px
+        && clearance_px >= 0.0;
+    Score {
+        reward,
+        shape_px,
+        constraint_px,
+        hausdorff_px,
+        start_error_px,
+        end_error_px,
+        clearance_px,
+        unseen,
+        solved,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(n: usize, from: [f64; 2], to: [f64; 2]) -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64 / (n - 1) as f64;
+                [
+                    from[0] + t * (to[0] - from[0]),
+                    from[1] + t * (to[1] - from[1]),
+                ]
+            })
+            .collect()
+    }
+
+    fn task(human: Vec<[f64; 2]>) -> ImageTask {
+        ImageTask {
+            start: human[0],
+            end: human[human.len() - 1],
+            human,
+            obstacle: None,
+        }
+    }
+
+    #[test]
+    fn the_human_path_itself_is_perfect_and_solved() {
+        let t = task(line(20, [100.0, 100.0], [300.0, 200.0]));
+        let obs: Vec<_> = t.human.iter().copied().map(Some).collect();
+        let s = score(&t, &obs, &RewardConfig::default());
+        assert_eq!(s.reward, 0.0);
+        assert_eq!(s.hausdorff_px, 0.0);
+        assert!(s.solved);
+    }
+
+    #[test]
+    fn hausdorff_ignores_order_but_the_aligned_distance_does_not() {
+        let t = task(line(20, [100.0, 100.0], [300.0, 100.0]));
+        let mut reversed: Vec<_> = t.human.iter().copied().map(Some).collect();
+        reversed.reverse();
+        let config = RewardConfig::default();
+        let s = score(&t, &reversed, &config);
+        assert_eq!(s.hausdorff_px, 0.0, "same point set");
+        assert!(
+            s.shape_px > 90.0,
+            "aligned distance sees the reversal: {}",
+            s.shape_px
+        );
+        assert!(!s.solved, "the ends are swapped");
+        let paper = score(
+            &t,
+            &reversed,
+            &RewardConfig {
+                similarity: Similarity::Hausdorff,
+                ..config
+            },
+        );
+        assert_eq!(paper.shape_px, 0.0, "the paper's f1 cannot tell");
+    }
+
+    #[test]
+    fn entering_the_obstacle_circle_fails_and_costs() {
+        let mut t = task(line(20, [100.0, 100.0], [300.0, 100.0]));
+        t.obstacle = Some(ImageCircle {
+            center: [200.0, 105.0],
+            radius: 10.0,
+        });
+        let obs: Vec<_> = t.human.iter().copied().map(Some).collect();
+        let s = score(&t, &obs, &RewardConfig::default());
+        assert!((s.clearance_px - -5.0).abs() < 1e-9, "{}", s.clearance_px);
+        assert!(!s.solved);
+        assert!(
+            (s.constraint_px - 7.0).abs() < 1e-9,
+            "5 px inside + 2 px margin"
+        );
+    }
+
+    #[test]
+    fn unseen_points_fail_and_cost() {
+        let t = task(line(20, [100.0, 100.0], [300.0, 100.0]));
+        let mut obs: Vec<_> = t.human.iter().copied().map(Some).collect();
+        obs[5] = None;
+        let s = score(&t, &obs, &RewardConfig::default());
+        assert_eq!(s.unseen, 1);
+        assert!(!s.solved);
+        assert!(s.reward < -4.0);
+        let none = score(&t, &vec![None; 20], &RewardConfig::default());
+        assert!(none.reward < s.reward);
+    }
+
+    #[test]
+    fn hausdorff_of_polylines_sees_between_vertices() {
+        let a = line(2, [0.0, 0.0], [10.0, 0.0]);
+        let b = line(11, [0.0, 1.0], [10.0, 1.0]);
+        assert!((hausdorff(&a, &b) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_configs_are_refused_by_name() {
+        let c = RewardConfig {
+            endpoint_tolerance_px: f64::NAN,
+            ..RewardConfig::default()
+        };
+        assert!(c.validate().unwrap_err().contains("endpoint_tolerance_px"));
+    }
+}

@@ -1,0 +1,119 @@
+//! "A robot I can try a trajectory on": the one interface the transfer
+//! learner uses to act and to see, with two implementations, offline
+//! ([`OfflineRobot`](super::OfflineRobot): `mimic-sim` in-process with the
+//! fast camera) and online ([`OnlineRobot`](super::OnlineRobot): a DCT goal to
+//! a running `mimicd`, the marker tracked in its camera frames).
+//!
+//! The learner sees only what the camera shows: the marker's image position at
+//! each way point. It never sees the camera model, the measured joints or the
+//! flange pose.
+
+use super::TrajectorySpec;
+
+/// Where the camera saw the marker along one executed trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// One entry per way point (N): the marker centre in the image, pixels, or
+    /// `None` where it was not seen (out of view, occluded, not found).
+    pub image: Vec<Option<[f64; 2]>>,
+}
+
+impl Observation {
+    /// Whether every way point was seen.
+    pub fn complete(&self) -> bool {
+        self.image.iter().all(Option::is_some)
+    }
+
+    /// The seen points, in order.
+    pub fn seen(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.image.iter().flatten().copied()
+    }
+}
+
+/// The result of one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrialOutcome {
+    /// The trajectory was executed and watched.
+    Executed(Observation),
+    /// The robot refused it before moving (e.g. a way point out of reach);
+    /// `reason` says why, `waypoint` which one when known.
+    Refused {
+        /// Why, in words.
+        reason: String,
+        /// The 0-based way point, when the refusal names one.
+        waypoint: Option<usize>,
+    },
+}
+
+/// An obstacle placed in the robot's world, table plane, metres.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TableObstacle {
+    /// Centre (x, y), metres.
+    pub center: [f64; 2],
+    /// Radius, metres.
+    pub radius: f64,
+}
+
+/// Why a robot cannot go on at all (a refused trajectory is not an error: it
+/// is a [`TrialOutcome::Refused`]).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RobotError {
+    /// The daemon went away or stopped answering.
+    #[error("the robot is gone: {0}")]
+    Gone(String),
+    /// The robot faulted or was e-stopped and needs an operator.
+    #[error("the robot needs attention: {0}")]
+    Faulted(String),
+    /// Timed out waiting for the robot or its camera.
+    #[error("timed out: {0}")]
+    Timeout(String),
+    /// The camera did not deliver usable frames.
+    #[error("camera: {0}")]
+    Camera(String),
+    /// Anything else (setup, configuration).
+    #[error("{0}")]
+    Other(String),
+}
+
+/// A robot the learner can try trajectories on. Every call that moves the arm
+/// counts as one trial ([`TrialRobot::trials`]), calibration moves included.
+pub trait TrialRobot {
+    /// How parameter vectors become way points on this robot.
+    fn spec(&self) -> &TrajectorySpec;
+
+    /// Moves the marker to the table-plane point `xy` (metres) and reports
+    /// where the camera sees it (`None`: not seen). Counts as one trial. Used
+    /// for the four-corner calibration.
+    fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError>;
+
+    /// Executes the trajectory `theta` (see [`TrajectorySpec`]) and reports
+    /// what the camera saw at each way point. Counts as one trial.
+    fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError>;
+
+    /// Replaces the obstacles in the robot's world (what the camera sees and
+    /// what can occlude the marker). Not a trial.
+    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError>;
+
+    /// Trials so far (every executed or refused trajectory and every visit).
+    fn trials(&self) -> u64;
+}
+
+/// Counts trials of an inner robot, e.g. to give every constraint its own count.
+impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
+    fn spec(&self) -> &TrajectorySpec {
+        (**self).spec()
+    }
+    fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError> {
+        (**self).visit(xy)
+    }
+    fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
+        (**self).try_trajectory(theta)
+    }
+    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
+        (**self).set_obstacles(obstacles)
+    }
+    fn trials(&self) -> u64 {
+        (**self).trials()
+    }
+}

@@ -1,0 +1,264 @@
+//! What every learner shares: trials scored against one task, the record of
+//! them, and the interface a learner implements so that the paper's tree
+//! Q-learning, the default learner and the baselines run through the same
+//! robots, rewards, budgets and benchmark.
+
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::perception::FourCornerMap;
+
+use super::reward::{self, ImageTask, RewardConfig, Score};
+use super::robot::{RobotError, TrialOutcome, TrialRobot};
+
+/// One tried trajectory and how it scored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trial {
+    /// The parameter vector.
+    pub theta: Vec<f64>,
+    /// What the camera saw at each way point (empty when refused).
+    pub image: Vec<Option<[f64; 2]>>,
+    /// Why the robot refused it, if it did.
+    pub refused: Option<String>,
+    /// Its score.
+    pub score: Score,
+}
+
+/// Runs trials on a robot for one task, scores them and keeps the best.
+#[derive(Debug)]
+pub struct Evaluator<'a, R: TrialRobot + ?Sized> {
+    robot: &'a mut R,
+    task: &'a ImageTask,
+    config: RewardConfig,
+    budget: usize,
+    used: usize,
+    best: Option<Trial>,
+    first_solved: Option<usize>,
+    /// Every trial, in order (kept for plots and tests).
+    pub history: Vec<Trial>,
+}
+
+/// The budget ran out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutOfBudget;
+
+/// Why a search step ended.
+#[derive(Debug)]
+pub enum SearchStop {
+    /// The budget is used up.
+    Budget,
+    /// The robot cannot go on.
+    Robot(RobotError),
+}
+
+impl From<RobotError> for SearchStop {
+    fn from(e: RobotError) -> Self {
+        SearchStop::Robot(e)
+    }
+}
+
+impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
+    /// An evaluator of at most `budget` trials.
+    pub fn new(robot: &'a mut R, task: &'a ImageTask, config: RewardConfig, budget: usize) -> Self {
+        Self {
+            robot,
+            task,
+            config,
+            budget,
+            used: 0,
+            best: None,
+            first_solved: None,
+            history: Vec::new(),
+        }
+    }
+
+    /// The task.
+    pub fn task(&self) -> &ImageTask {
+        self.task
+    }
+
+    /// The reward configuration.
+    pub fn config(&self) -> &RewardConfig {
+        &self.config
+    }
+
+    /// The robot's trajectory specification.
+    pub fn spec(&self) -> super::TrajectorySpec {
+        *self.robot.spec()
+    }
+
+    /// Trials used so far.
+    pub fn used(&self) -> usize {
+        self.used
+    }
+
+    /// Trials left.
+    pub fn remaining(&self) -> usize {
+        self.budget - self.used
+    }
+
+    /// The best trial so far.
+    pub fn best(&self) -> Option<&Trial> {
+        self.best.as_ref()
+    }
+
+    /// Whether a trial has passed the success test.
+    pub fn solved(&self) -> bool {
+        self.first_solved.is_some()
+    }
+
+    /// Trials used when the task was first solved.
+    pub fn solved_after(&self) -> Option<usize> {
+        self.first_solved
+    }
+
+    /// Tries `theta`, scores it, records it. Errors when the budget is used up
+    /// or the robot fails.
+    pub fn try_theta(&mut self, theta: &[f64]) -> Result<&Trial, SearchStop> {
+        if self.used >= self.budget {
+            return Err(SearchStop::Budget);
+        }
+        self.used += 1;
+        let n = self.task.human.len();
+        let trial = match self.robot.try_trajectory(theta)? {
+            TrialOutcome::Executed(obs) => {
+                let score = reward::score(self.task, &obs.image, &self.config);
+                Trial {
+                    theta: theta.to_vec(),
+                    image: obs.image,
+                    refused: None,
+                    score,
+                }
+            }
+            TrialOutcome::Refused { reason, .. } => Trial {
+                theta: theta.to_vec(),
+                image: Vec::new(),
+                refused: Some(reason),
+                score: Score::refused(&self.config, n),
+            },
+        };
+        if trial.score.solved && self.first_solved.is_none() {
+            self.first_solved = Some(self.used);
+        }
+        let better = match &self.best {
+            None => true,
+            // A solved trial beats an unsolved one; then the reward decides.
+            Some(b) => (trial.score.solved, trial.score.reward) > (b.score.solved, b.score.reward),
+        };
+        if better {
+            self.best = Some(trial.clone());
+        }
+        self.history.push(trial);
+        Ok(&self.history[self.history.len() - 1])
+    }
+}
+
+/// A node of a search tree, for the Fig. 22 plot: a tried state and the state
+/// it was reached from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TreeNode {
+    /// The parameter vector.
+    pub theta: Vec<f64>,
+    /// Index of the parent node (`None` for the start state).
+    pub parent: Option<usize>,
+    /// Its reward.
+    pub reward: f64,
+    /// The Q-value of the edge into it (0 for the root).
+    pub q: f64,
+}
+
+/// What a learner hands back for one constraint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveResult {
+    /// The best trial (a solved one if any).
+    pub best: Trial,
+    /// Trials used until the first solved trial, or all used when unsolved.
+    pub trials: usize,
+    /// Whether a trial passed the success test.
+    pub solved: bool,
+    /// The search tree, if the learner keeps one (start state first).
+    pub tree: Vec<TreeNode>,
+    /// Index of the best node in `tree`.
+    pub best_node: Option<usize>,
+}
+
+/// What a learner may know about the constraint before it searches.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Context {
+    /// The constraint vector in robot space (see
+    /// [`Constraint::vector`](super::scenario::Constraint::vector)).
+    pub constraint: Vec<f64>,
+    /// The robot's own four-corner map, from its calibration moves.
+    pub map: FourCornerMap,
+    /// The remembered solution the start guess came from, with its image path
+    /// and image Jacobian, when the robot memory had one.
+    pub hint: Option<Hint>,
+}
+
+/// A remembered solution's local linear model of the image path:
+/// `v(θ) ≈ image + jacobian · (θ - theta)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hint {
+    /// The remembered parameter vector.
+    pub theta: Vec<f64>,
+    /// Its observed image path, `N` points, pixels.
+    pub image: Vec<[f64; 2]>,
+    /// `∂v/∂θ`, `2N x 2m`, row-major (row `2i` is u of way point `i`, `2i + 1` its v).
+    pub jacobian: Vec<f64>,
+}
+
+/// A learner: searches for a trajectory that solves the evaluator's task,
+/// starting from `start` (the null trajectory or the robot memory's guess),
+/// stopping at the first solved trial or when the budget is used.
+pub trait Learner {
+    /// Short name, for reports ("paper", "default", "cmaes", "random").
+    fn name(&self) -> &'static str;
+
+    /// Called once before each constraint's search. The default ignores it.
+    fn prepare(&mut self, context: &Context) {
+        let _ = context;
+    }
+
+    /// Runs the search. Returns the tree it built (may be empty).
+    /// `Err` only when the robot fails; a used-up budget is a normal end.
+    fn search<R: TrialRobot + ?Sized>(
+        &mut self,
+        eval: &mut Evaluator<'_, R>,
+        start: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<TreeNode>, RobotError>;
+}
+
+/// Runs `learner` on `eval` from `start` and packages the result.
+pub fn solve<L: Learner + ?Sized, R: TrialRobot + ?Sized>(
+    learner: &mut L,
+    eval: &mut Evaluator<'_, R>,
+    start: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Result<Option<SolveResult>, RobotError> {
+    let tree = learner.search(eval, start, rng)?;
+    let Some(best) = eval.best().cloned() else {
+        return Ok(None);
+    };
+    let best_node = tree
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.theta == best.theta)
+        .map(|(i, _)| i)
+        .next();
+    Ok(Some(SolveResult {
+        solved: eval.solved(),
+        trials: eval.solved_after().unwrap_or(eval.used()),
+        best,
+        tree,
+        best_node,
+    }))
+}
+
+/// Maps a search error to the robot error, if any (a used-up budget is fine).
+pub fn robot_error(stop: SearchStop) -> Result<(), RobotError> {
+    match stop {
+        SearchStop::Budget => Ok(()),
+        SearchStop::Robot(e) => Err(e),
+    }
+}
