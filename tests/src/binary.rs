@@ -140,6 +140,15 @@ pub fn mimic_binary() -> Result<PathBuf, HarnessError> {
         .map_err(HarnessError::Binary)
 }
 
+/// The `mimic-learner` binary, built like [`mimicd_binary`].
+pub fn learner_binary() -> Result<PathBuf, HarnessError> {
+    static BINARY: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    BINARY
+        .get_or_init(|| built("mimic-learner", "mimic-learner"))
+        .clone()
+        .map_err(HarnessError::Binary)
+}
+
 /// Newest modification time of the workspace's sources and manifests (the
 /// crates a binary can depend on), or `None` if one cannot be read.
 fn newest_source() -> Option<std::time::SystemTime> {

@@ -48,7 +48,7 @@ mod daemon;
 mod wait;
 
 pub use audit::{LimitAudit, POSITION_TOLERANCE, RELATIVE_TOLERANCE};
-pub use binary::{mimic_binary, mimicd_binary};
+pub use binary::{learner_binary, mimic_binary, mimicd_binary};
 pub use child::ChildProcess;
 pub use daemon::{Daemon, unique_prefix};
 pub use wait::{

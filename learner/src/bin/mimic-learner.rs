@@ -7,6 +7,8 @@ mod args;
 mod modes;
 #[path = "../cli/run.rs"]
 mod run;
+#[path = "../cli/transfer.rs"]
+mod transfer;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -14,6 +16,9 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // iceoryx2 (online transfer and feed) would print a warning about its
+    // missing config file on every run; its errors still show.
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()

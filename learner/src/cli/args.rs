@@ -14,7 +14,11 @@ Exit codes:
      message names the file, line and column)
   3  the model could not be fitted, evaluated or used (too few demos,
      missing constraints, degenerate shapes, a model of the other kind)
-  4  an output file could not be written";
+  4  an output file could not be written
+  5  transfer/feed: the robot failed (mimicd not running or gone, faulted,
+     e-stopped, camera or calibration trouble); the robot model is not written
+  6  transfer: a constraint was not solved within max_trials (the robot model
+     is written with the solved ones); feed: the constraint was not met";
 
 /// mimic-learner: learn how a person moves and generate new movements.
 ///
@@ -79,6 +83,33 @@ pub enum Command {
     /// (the paper's Fig. 6) as a PNG.
     #[command(after_help = EXIT_CODES)]
     Modes(ModesArgs),
+    /// Teach the robot a scenario's constraints by trial and error through
+    /// its camera (paper §3), continual learning, and write the robot model.
+    ///
+    /// Offline (--offline: the simulator in this process, fast camera) or
+    /// online (--prefix P: a running mimicd, its camera frames). The first
+    /// constraint starts from the null trajectory, every later one from the
+    /// robot DCS's guess. Every executed trajectory is a trial, the four
+    /// calibration moves included. --json prints {"constraints": [{"name",
+    /// "trials", "reward", "hausdorff_px", "start_error_m", "end_error_m",
+    /// "obstacle_clearance_m", "solved", ...}], "summary": {"first_trials",
+    /// "later_trials_mean", "speedup", "solved_fraction", ...}}.
+    #[command(after_help = EXIT_CODES)]
+    Transfer(crate::transfer::TransferArgs),
+    /// Propose the trajectory for a new constraint from the robot DCS, stream
+    /// it to mimicd as a DCT goal, and report what the camera saw.
+    #[command(after_help = EXIT_CODES)]
+    Feed(crate::transfer::FeedArgs),
+    /// Write a human model trained on SYNTHETIC obstacle-avoidance demos in
+    /// the image plane (filmed by the simulator's default camera), for
+    /// scenario files (human_model = "FILE.json").
+    #[command(after_help = EXIT_CODES)]
+    ImageModel(crate::transfer::ImageModelArgs),
+    /// Compare the learners offline over many seeds on the built-in obstacle
+    /// series: trials for the first and the later constraints, speed-up,
+    /// solved fraction, trials per second.
+    #[command(after_help = EXIT_CODES)]
+    TransferEval(crate::transfer::EvalArgs),
 }
 
 /// Points or chains.

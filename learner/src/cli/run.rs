@@ -38,7 +38,7 @@ pub struct Failure {
 type Result<T> = std::result::Result<T, Failure>;
 
 /// Attaches an exit code to an error.
-trait Code<T> {
+pub(crate) trait Code<T> {
     fn code(self, code: u8) -> Result<T>;
 }
 
@@ -52,11 +52,13 @@ impl<T, E: Into<anyhow::Error>> Code<T> for std::result::Result<T, E> {
 }
 
 const USAGE: u8 = 1;
-const INPUT: u8 = 2;
-const MODEL: u8 = 3;
-const OUTPUT: u8 = 4;
+pub(crate) const INPUT: u8 = 2;
+pub(crate) const MODEL: u8 = 3;
+pub(crate) const OUTPUT: u8 = 4;
+pub(crate) const ROBOT: u8 = 5;
+pub(crate) const UNSOLVED: u8 = 6;
 
-fn usage(msg: impl Display) -> Failure {
+pub(crate) fn usage(msg: impl Display) -> Failure {
     Failure {
         code: USAGE,
         error: anyhow!("{msg}"),
@@ -73,6 +75,10 @@ pub fn run(cli: &Cli) -> Result<()> {
         Command::Eval(a) => eval_cmd(a),
         Command::Segment(a) => segment(a),
         Command::Modes(a) => modes(a),
+        Command::Transfer(a) => crate::transfer::transfer(a),
+        Command::Feed(a) => crate::transfer::feed(a),
+        Command::ImageModel(a) => crate::transfer::image_model(a),
+        Command::TransferEval(a) => crate::transfer::eval(a),
     }
 }
 
