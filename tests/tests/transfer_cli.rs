@@ -92,7 +92,11 @@ fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint(
         "--out",
         dir.join("robot-offline.json").to_str().unwrap(),
     ]);
-    assert!(offline.status.success(), "{}", String::from_utf8_lossy(&offline.stderr));
+    assert!(
+        offline.status.success(),
+        "{}",
+        String::from_utf8_lossy(&offline.stderr)
+    );
     let offline = json(&offline);
     let summary = |v: &serde_json::Value, k: &str| v["summary"][k].as_f64().unwrap();
     eprintln!(
@@ -105,7 +109,10 @@ fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint(
         offline["summary"]["later_trials_mean"]
     );
     assert_eq!(summary(&online, "solved_fraction"), 1.0, "{online:#}");
-    assert_eq!(summary(&online, "solved_fraction"), summary(&offline, "solved_fraction"));
+    assert_eq!(
+        summary(&online, "solved_fraction"),
+        summary(&offline, "solved_fraction")
+    );
     for c in online["constraints"].as_array().unwrap() {
         assert!(c["hausdorff_px"].as_f64().unwrap() <= 8.0, "{c}");
         assert!(c["obstacle_clearance_m"].as_f64().unwrap() > 0.0, "{c}");
@@ -127,7 +134,11 @@ fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint(
         "0.65,-0.01,0.04",
         "--json",
     ]);
-    assert!(fed.status.success(), "{}", String::from_utf8_lossy(&fed.stderr));
+    assert!(
+        fed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fed.stderr)
+    );
     let fed = json(&fed);
     eprintln!("feed: {fed:#}");
     assert_eq!(fed["constraints_met"], true);
@@ -162,7 +173,10 @@ fn a_daemon_that_dies_mid_run_is_a_clear_error_and_the_robot_model_is_left_intac
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(6));
-    assert!(child.try_wait().unwrap().is_none(), "the run ended before the daemon was killed");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before the daemon was killed"
+    );
     daemon.kill9().unwrap();
     let killed = Instant::now();
     let deadline = killed + Duration::from_secs(20);
@@ -180,8 +194,14 @@ fn a_daemon_that_dies_mid_run_is_a_clear_error_and_the_robot_model_is_left_intac
     let stderr = String::from_utf8_lossy(&out.stderr);
     eprintln!("noticed after {:?}: {stderr}", killed.elapsed());
     assert_eq!(status.code(), Some(5), "{stderr}");
-    assert!(stderr.contains("gone") || stderr.contains("not running"), "{stderr}");
-    assert!(stderr.contains("robot model file was not written"), "{stderr}");
+    assert!(
+        stderr.contains("gone") || stderr.contains("not running"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("robot model file was not written"),
+        "{stderr}"
+    );
     assert_eq!(std::fs::read_to_string(&model).unwrap(), "previous model\n");
     let _ = std::fs::remove_dir_all(&dir);
 }

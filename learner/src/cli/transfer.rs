@@ -98,7 +98,12 @@ pub struct EvalArgs {
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub seeds: u64,
     /// Learners to compare, comma-separated.
-    #[arg(long, value_name = "MODES", default_value = "default,paper,cmaes,random", value_delimiter = ',')]
+    #[arg(
+        long,
+        value_name = "MODES",
+        default_value = "default,paper,cmaes,random",
+        value_delimiter = ','
+    )]
     pub modes: Vec<Mode>,
     /// Constraints of the built-in obstacle series.
     #[arg(long, value_name = "K", default_value_t = 10)]
@@ -161,7 +166,10 @@ fn transfer_failure(e: TransferError) -> Failure {
         TransferError::Model(_) => MODEL,
         _ => MODEL,
     };
-    Failure { code, error: anyhow!(e).context("transfer stopped; the robot model file was not written") }
+    Failure {
+        code,
+        error: anyhow!(e).context("transfer stopped; the robot model file was not written"),
+    }
 }
 
 fn progress_line(event: Progress<'_>) {
@@ -181,7 +189,11 @@ fn progress_line(event: Progress<'_>) {
             err,
             "[{}] {} after {} trials (reward {:.2}, Hausdorff {:.1} px)",
             index + 1,
-            if report.solved { "solved" } else { "NOT solved" },
+            if report.solved {
+                "solved"
+            } else {
+                "NOT solved"
+            },
             report.trials,
             report.reward,
             report.hausdorff_px
@@ -206,7 +218,8 @@ pub fn print_table(report: &Report) {
             c.reward,
             c.hausdorff_px,
             1000.0 * c.start_error_m.max(c.end_error_m),
-            c.obstacle_clearance_m.map_or("-".into(), |m| format!("{:.1}", 1000.0 * m)),
+            c.obstacle_clearance_m
+                .map_or("-".into(), |m| format!("{:.1}", 1000.0 * m)),
             if c.solved { "yes" } else { "NO" }
         );
     }
@@ -218,7 +231,8 @@ pub fn print_table(report: &Report) {
         s.mode,
         s.first_trials,
         s.calibration_trials,
-        s.later_trials_mean.map_or("-".into(), |m| format!("{m:.1}")),
+        s.later_trials_mean
+            .map_or("-".into(), |m| format!("{m:.1}")),
         s.speedup.map_or("-".into(), |x| format!("{x:.1}x")),
         100.0 * s.solved_fraction,
         s.total_trials,
@@ -229,7 +243,10 @@ pub fn print_table(report: &Report) {
 /// `mimic-learner transfer`.
 pub fn transfer(a: &TransferArgs) -> Result<()> {
     let scenario = Scenario::load(&a.scenario).code(INPUT)?;
-    let options = RunOptions { mode: a.mode, seed: a.seed };
+    let options = RunOptions {
+        mode: a.mode,
+        seed: a.seed,
+    };
     let started = Instant::now();
     let outcome = match &a.prefix {
         None => {
@@ -310,7 +327,10 @@ struct FeedReport {
 /// `mimic-learner feed`.
 pub fn feed(a: &FeedArgs) -> Result<()> {
     let model = RobotModel::load(&a.robot_model).code(INPUT)?;
-    let obstacle = a.obstacle.map(|o| TableObstacle { center: [o[0], o[1]], radius: o[2] });
+    let obstacle = a.obstacle.map(|o| TableObstacle {
+        center: [o[0], o[1]],
+        radius: o[2],
+    });
     let constraint = mimic_learner::transfer::scenario::Constraint {
         name: "feed".into(),
         start: a.start,
@@ -320,12 +340,21 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         demo: None,
     };
     let c = constraint.vector();
-    let theta = model.guess(&c).ok_or_else(|| {
-        Failure { code: MODEL, error: anyhow!("the robot model {} has no solutions yet", a.robot_model.display()) }
+    let theta = model.guess(&c).ok_or_else(|| Failure {
+        code: MODEL,
+        error: anyhow!(
+            "the robot model {} has no solutions yet",
+            a.robot_model.display()
+        ),
     })?;
     let nearest = model.nearest(&c);
     let distance = nearest.map(|s| {
-        s.constraint.iter().zip(&c).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+        s.constraint
+            .iter()
+            .zip(&c)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
     });
     if distance.is_some_and(|d| d > 0.1) {
         tracing::warn!(
@@ -345,8 +374,14 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
             )));
         }
     }
-    robot.set_obstacles(obstacle.as_slice()).map_err(|e| anyhow!(e)).code(ROBOT)?;
-    let outcome = robot.try_trajectory(&theta).map_err(|e| anyhow!(e)).code(ROBOT)?;
+    robot
+        .set_obstacles(obstacle.as_slice())
+        .map_err(|e| anyhow!(e))
+        .code(ROBOT)?;
+    let outcome = robot
+        .try_trajectory(&theta)
+        .map_err(|e| anyhow!(e))
+        .code(ROBOT)?;
     let image = match outcome {
         TrialOutcome::Executed(obs) => obs.image,
         TrialOutcome::Refused { reason, .. } => {
@@ -365,8 +400,14 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         obstacle: obstacle.and_then(|o| continual::obstacle_circle(&map, o.center, o.radius)),
     };
     let score = reward::score(&task, &image, &model.reward);
-    let table: Vec<[f64; 2]> = image.iter().flatten().filter_map(|&p| map.to_table(p)).collect();
-    let dist = |p: Option<[f64; 2]>, q: [f64; 2]| p.map_or(f64::INFINITY, |p| (p[0] - q[0]).hypot(p[1] - q[1]));
+    let table: Vec<[f64; 2]> = image
+        .iter()
+        .flatten()
+        .filter_map(|&p| map.to_table(p))
+        .collect();
+    let dist = |p: Option<[f64; 2]>, q: [f64; 2]| {
+        p.map_or(f64::INFINITY, |p| (p[0] - q[0]).hypot(p[1] - q[1]))
+    };
     let report = FeedReport {
         waypoints_m: model.spec.decode(&theta),
         theta,
@@ -374,7 +415,8 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         end_error_px: score.end_error_px,
         start_error_m: dist(table.first().copied(), a.start),
         end_error_m: dist(table.last().copied(), a.end),
-        obstacle_clearance_m: obstacle.map(|o| reward::point_polyline_distance(o.center, &table) - o.radius),
+        obstacle_clearance_m: obstacle
+            .map(|o| reward::point_polyline_distance(o.center, &table) - o.radius),
         clearance_px: obstacle.map(|_| score.clearance_px),
         constraints_met: score.unseen == 0
             && score.start_error_px <= model.reward.endpoint_tolerance_px
@@ -384,7 +426,10 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         distance_to_nearest_m: distance,
         observed_px: image,
     };
-    robot.set_obstacles(&[]).map_err(|e| anyhow!(e)).code(ROBOT)?;
+    robot
+        .set_obstacles(&[])
+        .map_err(|e| anyhow!(e))
+        .code(ROBOT)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report).code(OUTPUT)?);
     } else {
@@ -396,12 +441,22 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
             1000.0 * report.end_error_m,
             report
                 .obstacle_clearance_m
-                .map_or(String::new(), |m| format!(", {:.1} mm clear of the obstacle", 1000.0 * m)),
-            if report.constraints_met { "met" } else { "NOT met" }
+                .map_or(String::new(), |m| format!(
+                    ", {:.1} mm clear of the obstacle",
+                    1000.0 * m
+                )),
+            if report.constraints_met {
+                "met"
+            } else {
+                "NOT met"
+            }
         );
     }
     if !report.constraints_met {
-        return Err(Failure { code: UNSOLVED, error: anyhow!("the proposed trajectory did not meet the constraint") });
+        return Err(Failure {
+            code: UNSOLVED,
+            error: anyhow!("the proposed trajectory did not meet the constraint"),
+        });
     }
     Ok(())
 }
@@ -410,8 +465,15 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
 pub fn image_model(a: &ImageModelArgs) -> Result<()> {
     let camera = mimic_sim::Camera::new(&CameraConfig::default()).code(MODEL)?;
     let plane_z = mimic_sim::EePlane::DEFAULT.z() + SceneConfig::default().marker.offset;
-    let table = TableObstacleOptions { count: a.count, seed: a.seed, ..TableObstacleOptions::default() };
-    let fit = ImageFitOptions { seed: a.seed, ..ImageFitOptions::default() };
+    let table = TableObstacleOptions {
+        count: a.count,
+        seed: a.seed,
+        ..TableObstacleOptions::default()
+    };
+    let fit = ImageFitOptions {
+        seed: a.seed,
+        ..ImageFitOptions::default()
+    };
     let model = synthetic_image_model(&camera, plane_z, &table, &fit).code(MODEL)?;
     write_atomic(&a.out, &model.to_json().code(MODEL)?)?;
     eprintln!(
@@ -475,12 +537,19 @@ struct ModeStats {
 /// `mimic-learner transfer-eval`.
 pub fn eval(a: &EvalArgs) -> Result<()> {
     if a.seeds == 0 || a.constraints < 2 || a.threads == 0 || a.max_trials == 0 {
-        return Err(usage("--seeds, --threads and --max-trials must be >= 1 and --constraints >= 2"));
+        return Err(usage(
+            "--seeds, --threads and --max-trials must be >= 1 and --constraints >= 2",
+        ));
     }
     let camera = mimic_sim::Camera::new(&CameraConfig::default()).code(MODEL)?;
     let plane_z = mimic_sim::EePlane::DEFAULT.z() + SceneConfig::default().marker.offset;
-    let model = synthetic_image_model(&camera, plane_z, &TableObstacleOptions::default(), &ImageFitOptions::default())
-        .code(MODEL)?;
+    let model = synthetic_image_model(
+        &camera,
+        plane_z,
+        &TableObstacleOptions::default(),
+        &ImageFitOptions::default(),
+    )
+    .code(MODEL)?;
     let mut scenario = Scenario::with_model(model, obstacle_series(a.constraints));
     scenario.max_trials = a.max_trials;
     let mut all = Vec::new();
@@ -496,11 +565,19 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                     s.spawn(move || {
                         part.iter()
                             .map(|&seed| {
-                                let mut robot = OfflineRobot::with_defaults(None).map_err(|e| e.to_string())?;
+                                let mut robot =
+                                    OfflineRobot::with_defaults(None).map_err(|e| e.to_string())?;
                                 let ws = robot.scene_config().workspace;
-                                continual::run(&mut robot, scenario, &ws, &RunOptions { mode, seed }, None, &mut |_| {})
-                                    .map(|o| o.report)
-                                    .map_err(|e| e.to_string())
+                                continual::run(
+                                    &mut robot,
+                                    scenario,
+                                    &ws,
+                                    &RunOptions { mode, seed },
+                                    None,
+                                    &mut |_| {},
+                                )
+                                .map(|o| o.report)
+                                .map_err(|e| e.to_string())
                             })
                             .collect::<Vec<_>>()
                     })
@@ -508,7 +585,10 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                 .collect();
             handles
                 .into_iter()
-                .flat_map(|h| h.join().unwrap_or_else(|_| vec![Err("a worker panicked".into())]))
+                .flat_map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| vec![Err("a worker panicked".into())])
+                })
                 .collect()
         });
         let reports: Vec<Report> = results
@@ -517,7 +597,9 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .map_err(|e| anyhow!("{e}"))
             .code(MODEL)?;
         let seconds = started.elapsed().as_secs_f64();
-        let pick = |f: &dyn Fn(&Report) -> Option<f64>| Spread::of(&reports.iter().filter_map(f).collect::<Vec<_>>());
+        let pick = |f: &dyn Fn(&Report) -> Option<f64>| {
+            Spread::of(&reports.iter().filter_map(f).collect::<Vec<_>>())
+        };
         let trials: u64 = reports.iter().map(|r| r.summary.total_trials).sum();
         let stats = ModeStats {
             mode: mode.name().into(),

@@ -575,37 +575,74 @@ mod tests {
         Scenario::with_model(model, obstacle_series(count))
     }
 
+    fn run_series(scenario: &Scenario, mode: Mode, seed: u64) -> Outcome {
+        let mut robot = OfflineRobot::with_defaults(None).expect("robot");
+        let ws = robot.scene_config().workspace;
+        run(
+            &mut robot,
+            scenario,
+            &ws,
+            &RunOptions { mode, seed },
+            None,
+            &mut |_| {},
+        )
+        .expect("run")
+    }
+
     #[test]
-    fn every_mode_learns_the_obstacle_series_offline() {
+    fn the_default_learner_solves_the_obstacle_series_in_a_handful_of_trials() {
         let scenario = scenario(8);
-        for mode in [Mode::Default] {
-            for seed in 0..1 {
-                let mut robot = OfflineRobot::with_defaults(None).expect("robot");
-                let ws = robot.scene_config().workspace;
-                let out = run(
-                    &mut robot,
-                    &scenario,
-                    &ws,
-                    &RunOptions { mode, seed },
-                    None,
-                    &mut |_| {},
-                )
-                .expect("run");
-                let s = &out.report.summary;
-                let trials: Vec<usize> = out.report.constraints.iter().map(|c| c.trials).collect();
-                eprintln!(
-                    "{:>8} seed {seed}: first {} later {:?} solved {:.2} trials {:?}",
-                    s.mode, s.first_trials, s.later_trials_mean, s.solved_fraction, trials
+        for seed in 0..3 {
+            let out = run_series(&scenario, Mode::Default, seed);
+            let s = &out.report.summary;
+            assert_eq!(s.solved_fraction, 1.0, "{:?}", out.report);
+            assert!(s.first_trials <= 25, "{s:?}");
+            assert!(s.later_trials_mean.expect("later") < 2.0, "{s:?}");
+            assert_eq!(s.calibration_trials, 4);
+            assert_eq!(
+                s.total_trials as usize,
+                out.report
+                    .constraints
+                    .iter()
+                    .map(|c| c.trials)
+                    .sum::<usize>()
+            );
+            for c in &out.report.constraints {
+                assert!(
+                    c.hausdorff_px <= 8.0 && c.obstacle_clearance_m.expect("obstacle") > 0.0,
+                    "{c:?}"
                 );
-                eprintln!(
-                    "   H {:?}",
-                    out.report
-                        .constraints
-                        .iter()
-                        .map(|c| (c.hausdorff_px * 10.0).round() / 10.0)
-                        .collect::<Vec<_>>()
-                );
+                assert!(c.start_error_m < 0.01 && c.end_error_m < 0.01, "{c:?}");
             }
+            assert_eq!(out.model.solutions.len(), 8);
+            assert!(out.model.solutions.iter().all(|s| s.jacobian.is_some()));
         }
+    }
+
+    #[test]
+    fn every_later_constraint_starts_from_the_memory_and_cmaes_solves_the_series() {
+        let scenario = scenario(4);
+        let out = run_series(&scenario, Mode::Cmaes, 1);
+        assert_eq!(
+            out.report.summary.solved_fraction, 1.0,
+            "{:?}",
+            out.report.summary
+        );
+        let warm: Vec<bool> = out
+            .report
+            .constraints
+            .iter()
+            .map(|c| c.warm_start)
+            .collect();
+        assert_eq!(warm, [false, true, true, true]);
+        assert_eq!(out.model.units(), 4);
+    }
+
+    #[test]
+    fn a_run_is_deterministic_for_a_seed() {
+        let scenario = scenario(3);
+        let a = run_series(&scenario, Mode::Cmaes, 7);
+        let b = run_series(&scenario, Mode::Cmaes, 7);
+        assert_eq!(a.report, b.report);
     }
 }
