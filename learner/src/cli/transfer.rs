@@ -251,7 +251,7 @@ pub fn transfer(a: &TransferArgs) -> Result<()> {
     let outcome = match &a.prefix {
         None => {
             let scene = scenario.scene.clone().unwrap_or_default();
-            let camera = scenario.camera.clone().unwrap_or_default();
+            let camera = scenario.camera.unwrap_or_default();
             let workspace = scene.workspace;
             let spec = spec_for(&scenario, &workspace)?;
             let mut robot = OfflineRobot::new(spec, &SimConfig::default(), &scene, &camera)

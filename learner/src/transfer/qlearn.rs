@@ -24,7 +24,9 @@
 //! so the greedy walk leads to the best state found). The step size of the
 //! random actions adapts: it grows after a step that improved the reward and
 //! shrinks after one that did not (the paper's "increasingly bigger
-//! trajectories" from the null trajectory, and fine steps near a solution).
+//! trajectories" from the null trajectory, and fine steps near a solution);
+//! the actions' covariance slowly follows the better actions (see
+//! `ActionShape`).
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -39,7 +41,10 @@ use super::search::{Context, Evaluator, Learner, SearchStop, TreeNode, robot_err
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QLearnConfig {
-    /// `n`, random actions tried from a state per step. Default 8.
+    /// `n`, random actions tried from a state per step. Default 5
+    /// (measured over 40 seeds of the 10-constraint obstacle series, trials
+    /// for the first constraint from the null trajectory: median 413 with 5,
+    /// 458 with 6, 557 with 8; with 4 a search now and then stalls).
     pub actions_per_step: usize,
     /// Initial standard deviation of an action per coefficient, metres.
     /// Default 0.03.
@@ -50,14 +55,19 @@ pub struct QLearnConfig {
     pub max_step: f64,
     /// Factor on the step after an improving move. Default 1.3.
     pub grow: f64,
-    /// Factor on the step after a move that did not improve. Default 0.75.
+    /// Factor on the step after a move that did not improve. Default 0.8:
+    /// with `grow` 1.3 the step holds when 46 % of the steps improve
+    /// (measured: 0.7 shrinks too fast after a few unlucky steps and a search
+    /// now and then freezes at `min_step` in a narrow valley).
     pub shrink: f64,
     /// `α`, the learning rate of the Q update. Default 0.5.
     pub learning_rate: f64,
     /// `γ`, the discount. Default 0.9.
     pub discount: f64,
     /// `ε`, the probability of a reset to the start state per step.
-    /// Default 0.05.
+    /// Default 0.02 (measured over 60 seeds: 0.05 costs a median 65 trials
+    /// more for the first constraint and doubles the worst case, since each
+    /// reset branches off below the best state with that node's step).
     pub reset_probability: f64,
     /// Upper bound on the QDCS's units. Default 200 (the paper's).
     pub max_q_units: usize,
@@ -69,15 +79,15 @@ pub struct QLearnConfig {
 impl Default for QLearnConfig {
     fn default() -> Self {
         Self {
-            actions_per_step: 8,
+            actions_per_step: 5,
             step: 0.03,
             min_step: 0.0003,
             max_step: 0.15,
             grow: 1.3,
-            shrink: 0.75,
+            shrink: 0.8,
             learning_rate: 0.5,
             discount: 0.9,
-            reset_probability: 0.05,
+            reset_probability: 0.02,
             max_q_units: 200,
             warm_step: 0.005,
         }
@@ -313,6 +323,7 @@ impl Learner for TreeQLearner {
             // n random actions from the current state; the best becomes a node.
             let mut best: Option<(Vec<f64>, f64)> = None;
             let mut stop = None;
+            let mut samples: Vec<(Vec<f64>, f64)> = Vec::new();
             for _ in 0..self.config.actions_per_step {
                 let action = shape.sample(step, rng);
                 let theta: Vec<f64> = nodes[current]
@@ -324,6 +335,7 @@ impl Learner for TreeQLearner {
                 match eval.try_theta(&theta) {
                     Ok(t) => {
                         let r = t.score.reward;
+                        samples.push((action.clone(), r));
                         if best.as_ref().is_none_or(|b| r > b.1) {
                             best = Some((action, r));
                         }
@@ -361,6 +373,7 @@ impl Learner for TreeQLearner {
                 let leaf = nodes.len() - 1;
                 nodes[parent].children.push(leaf);
                 self.back_up(&mut nodes, leaf);
+                shape.learn_ranked(&mut samples, step);
                 if improved {
                     shape.learn(&nodes[leaf].action, step);
                 }
@@ -397,11 +410,15 @@ impl Learner for TreeQLearner {
 }
 
 /// The distribution of the random actions: `ΔΘ = step · A z`, `z` standard
-/// normal, `C = A Aᵀ` following the actions that improved (a rank-one update
-/// of an evolution path, as in CMA-ES). The landscape of eq. 10 is
+/// normal, `C = A Aᵀ` adapted as in CMA-ES: a rank-one update from an
+/// evolution path of the actions that improved, and a rank-μ update from the
+/// better half of each step's `n` actions. The landscape of eq. 10 is
 /// anisotropic (the camera foreshortens one table axis, the start and end
-/// terms couple the coefficients), and isotropic increments stall in its
-/// valleys; increments shaped by the successful ones follow them.
+/// terms couple the coefficients); increments shaped by the better ones
+/// follow its valleys. The adaptation is kept slow (rates 0.03): measured
+/// over 60 seeds, isotropic increments are as fast in the median but stall
+/// now and then, and a fast rank-one adaptation (0.15) chases the last few
+/// lucky steps and is slower than both.
 #[derive(Debug, Clone)]
 struct ActionShape {
     c: nalgebra::DMatrix<f64>,
@@ -410,8 +427,17 @@ struct ActionShape {
 }
 
 impl ActionShape {
+    /// Rate of the evolution path of the improving actions.
     const PATH_RATE: f64 = 0.3;
-    const COV_RATE: f64 = 0.15;
+    /// Rate of the rank-one update from the evolution path. 0.03 (measured,
+    /// 20-60 seeds of the 10-constraint obstacle series: at 0.15 the shape
+    /// follows the last few lucky steps and the first constraint took a
+    /// median 880 trials; at 0.03 with the rank-μ update 430).
+    const COV_RATE: f64 = 0.03;
+    /// Rate of the rank-μ update from the better half of each step's `n`
+    /// actions. 0.03 (measured: it halves the worst case against the
+    /// rank-one update alone; 0.1 or more over-fits a step's few samples).
+    const RANK_MU_RATE: f64 = 0.03;
 
     fn new(dim: usize) -> Self {
         Self {
@@ -426,14 +452,36 @@ impl ActionShape {
         (&self.a * z).iter().map(|v| step * v).collect()
     }
 
-    fn learn(&mut self, action: &[f64], step: f64) {
-        let y = nalgebra::DVector::from_iterator(action.len(), action.iter().map(|v| v / step));
-        let cp = Self::PATH_RATE;
-        self.path = &self.path * (1.0 - cp) + y * (cp * (2.0 - cp)).sqrt();
-        let c1 = Self::COV_RATE;
-        let mut next = &self.c * (1.0 - c1) + &self.path * self.path.transpose() * c1;
-        // Keep the overall scale (the step size says how far) and the
-        // conditioning bounded.
+    /// The rank-μ update: `C` moves towards the shapes of the better half of
+    /// the `n` actions just tried (log-rank weights), whether or not the best
+    /// of them improved on the parent.
+    fn learn_ranked(&mut self, samples: &mut [(Vec<f64>, f64)], step: f64) {
+        if samples.is_empty() {
+            return;
+        }
+        samples.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mu = (samples.len() / 2).max(1);
+        let dim = self.c.nrows();
+        let mut acc = nalgebra::DMatrix::zeros(dim, dim);
+        let mut wsum = 0.0;
+        for (i, (a, _)) in samples.iter().take(mu).enumerate() {
+            let w = (mu as f64 + 0.5).ln() - ((i + 1) as f64).ln();
+            let y = nalgebra::DVector::from_iterator(a.len(), a.iter().map(|v| v / step));
+            acc += &y * y.transpose() * w;
+            wsum += w;
+        }
+        if wsum <= 0.0 || !wsum.is_finite() {
+            return;
+        }
+        acc /= wsum;
+        let rate = Self::RANK_MU_RATE;
+        let next = &self.c * (1.0 - rate) + acc * rate;
+        self.set(next);
+    }
+
+    /// Takes `next` as the covariance, normalised to mean variance 1 (the
+    /// step size says how far) with a ridge bounding its conditioning.
+    fn set(&mut self, mut next: nalgebra::DMatrix<f64>) {
         let trace = next.trace() / next.nrows() as f64;
         if trace > 0.0 && trace.is_finite() {
             next /= trace;
@@ -445,6 +493,15 @@ impl ActionShape {
             self.a = chol.l();
             self.c = next;
         }
+    }
+
+    fn learn(&mut self, action: &[f64], step: f64) {
+        let y = nalgebra::DVector::from_iterator(action.len(), action.iter().map(|v| v / step));
+        let cp = Self::PATH_RATE;
+        self.path = &self.path * (1.0 - cp) + y * (cp * (2.0 - cp)).sqrt();
+        let c1 = Self::COV_RATE;
+        let next = &self.c * (1.0 - c1) + &self.path * self.path.transpose() * c1;
+        self.set(next);
     }
 }
 
@@ -537,19 +594,19 @@ mod tests {
 }
 
 #[cfg(test)]
-mod probe {
+mod obstacle_tests {
+    use rand::SeedableRng;
+
     use super::*;
     use crate::synth::table::TableObstacleOptions;
     use crate::transfer::OfflineRobot;
-    use crate::transfer::continual::*;
+    use crate::transfer::continual::{Mode, RunOptions, calibrate, image_task, run};
     use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
-    use crate::transfer::scenario::Scenario;
-    use crate::transfer::scenario::obstacle_series;
-    use crate::transfer::search::{self, Context, Evaluator, Learner};
-    use rand::SeedableRng;
+    use crate::transfer::reward::ImageTask;
+    use crate::transfer::scenario::{Scenario, obstacle_series};
+    use crate::transfer::search::{SolveResult, solve};
 
-    #[test]
-    fn probe_paper_first() {
+    fn scenario(count: usize) -> Scenario {
         let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
         let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
         let model = synthetic_image_model(
@@ -559,107 +616,100 @@ mod probe {
             &ImageFitOptions::default(),
         )
         .expect("model");
-        let mut scenario = Scenario::with_model(model, obstacle_series(8));
-        scenario.reward.constraint_weight = std::env::var("CW")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(scenario.reward.constraint_weight);
-        scenario.reward.obstacle_weight = std::env::var("OW")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(scenario.reward.obstacle_weight);
-        scenario.reward.smoothing_px = std::env::var("RS")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(scenario.reward.smoothing_px);
-        let mut cam = mimic_sim::CameraConfig::default();
-        if std::env::var("NONOISE").is_ok() {
-            cam.point_noise_std_px = 0.0;
-        }
-        let scene = mimic_sim::SceneConfig::default();
-        let mut robot = OfflineRobot::new(
-            crate::transfer::TrajectorySpec::new(scene.workspace.centre()),
-            &mimic_sim::SimConfig::default(),
-            &scene,
-            &cam,
-        )
-        .expect("robot");
+        Scenario::with_model(model, obstacle_series(count))
+    }
+
+    /// The first constraint of the obstacle series, as the robot sees it.
+    fn first_task(scenario: &Scenario, robot: &mut OfflineRobot) -> (ImageTask, Context) {
         let ws = robot.scene_config().workspace;
-        let map = calibrate(&mut robot, &ws).expect("cal");
-        let mut task = image_task(&scenario, &scenario.constraints[0], &map, 20).expect("task");
-        if std::env::var("NOOBS").is_ok() {
-            task.obstacle = None;
-        }
-        eprintln!("human {:?}", task.human);
-        eprintln!(
-            "obstacle {:?} start {:?} end {:?}",
-            task.obstacle, task.start, task.end
+        let map = calibrate(robot, &ws).expect("calibration");
+        let c = &scenario.constraints[0];
+        robot
+            .set_obstacles(c.obstacle.as_slice())
+            .expect("obstacle");
+        let task = image_task(scenario, c, &map, robot.spec().waypoints).expect("task");
+        let context = Context {
+            constraint: c.vector(),
+            map,
+            hint: None,
+        };
+        (task, context)
+    }
+
+    fn search_first(seed: u64) -> (SolveResult, usize) {
+        let scenario = scenario(10);
+        let mut robot = OfflineRobot::with_defaults(None).expect("robot");
+        let (task, context) = first_task(&scenario, &mut robot);
+        let null = robot.spec().null();
+        let mut eval = Evaluator::new(&mut robot, &task, scenario.reward, scenario.max_trials);
+        let mut learner = TreeQLearner::new(scenario.qlearn);
+        learner.prepare(&context);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let result = solve(&mut learner, &mut eval, &null, &mut rng)
+            .expect("robot")
+            .expect("trials");
+        (result, learner.q_units())
+    }
+
+    #[test]
+    fn the_paper_learner_passes_the_first_obstacle_from_the_null_trajectory() {
+        let (result, units) = search_first(1);
+        eprintln!("solved {} after {} trials", result.solved, result.trials);
+        assert!(
+            result.solved,
+            "best {:?} after {}",
+            result.best.score, result.trials
         );
-        for seed in 0..4 {
-            let mut eval = Evaluator::new(&mut robot, &task, scenario.reward, 3000);
-            let mut cfg = crate::transfer::qlearn::QLearnConfig::default();
-            let env = |k: &str, d: f64| {
-                std::env::var(k)
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(d)
-            };
-            cfg.actions_per_step = env("QN", cfg.actions_per_step as f64) as usize;
-            cfg.shrink = env("QS", cfg.shrink);
-            cfg.grow = env("QG", cfg.grow);
-            cfg.reset_probability = env("QE", cfg.reset_probability);
-            cfg.step = env("QSTEP", cfg.step);
-            let mut l = TreeQLearner::new(cfg);
-            l.prepare(&Context {
-                constraint: scenario.constraints[0].vector(),
-                map,
-                hint: None,
-            });
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let r = search::solve(&mut l, &mut eval, &[0.0; 10], &mut rng)
-                .expect("ok")
-                .expect("some");
-            eprintln!(
-                "seed {seed}: solved {} trials {} best {:?}",
-                r.solved, r.trials, r.best.score
-            );
-            let refused: Vec<&str> = eval
-                .history
-                .iter()
-                .filter_map(|t| t.refused.as_deref())
-                .collect();
-            eprintln!(
-                "refused {} e.g. {:?}; unseen trials {}",
-                refused.len(),
-                refused.first(),
-                eval.history.iter().filter(|t| t.score.unseen > 0).count()
-            );
-            eprintln!(
-                "v {:?}",
-                r.best
-                    .image
-                    .iter()
-                    .map(|p| p.map(|p| [p[0].round(), p[1].round()]))
-                    .collect::<Vec<_>>()
-            );
-            for k in (0..eval.history.len()).step_by(300) {
-                let best = eval.history[..=k]
-                    .iter()
-                    .map(|t| t.score.reward)
-                    .fold(f64::NEG_INFINITY, f64::max);
-                let b = eval.history[..=k]
-                    .iter()
-                    .max_by(|a, b| a.score.reward.total_cmp(&b.score.reward))
-                    .expect("x");
-                eprint!(
-                    "{k}:{best:.1} H{:.1} s{:.1} e{:.1} c{:.1} | ",
-                    b.score.hausdorff_px,
-                    b.score.start_error_px,
-                    b.score.end_error_px,
-                    b.score.clearance_px
-                );
-            }
-            eprintln!();
+        assert!(result.trials <= 3000);
+        assert!(result.best.score.clearance_px >= 0.0);
+        assert!((1..=200).contains(&units), "{units} QDCS units");
+        for (i, n) in result.tree.iter().enumerate() {
+            assert!(n.parent.is_none_or(|p| p < i));
         }
+    }
+
+    #[test]
+    fn the_obstacle_search_is_deterministic_for_a_seed() {
+        let (a, _) = search_first(4);
+        let (b, _) = search_first(4);
+        assert_eq!(a, b);
+    }
+
+    /// The 20-seed statistics of the paper learner on the 10-constraint
+    /// obstacle series (run with `--ignored --nocapture`).
+    #[test]
+    #[ignore = "statistics over 20 seeds, a few seconds in release"]
+    fn paper_mode_statistics_over_20_seeds() {
+        let scenario = scenario(10);
+        let mut rows = Vec::new();
+        for seed in 0..20 {
+            let mut robot = OfflineRobot::with_defaults(None).expect("robot");
+            let ws = robot.scene_config().workspace;
+            let options = RunOptions {
+                mode: Mode::Paper,
+                seed,
+            };
+            let out = run(&mut robot, &scenario, &ws, &options, None, &mut |_| {}).expect("run");
+            let s = out.report.summary;
+            let trials: Vec<usize> = out.report.constraints.iter().map(|c| c.trials).collect();
+            eprintln!("seed {seed}: {trials:?}");
+            rows.push((
+                s.first_trials,
+                s.later_trials_mean.unwrap_or(0.0),
+                s.solved_fraction,
+            ));
+        }
+        let mut firsts: Vec<usize> = rows.iter().map(|r| r.0).collect();
+        firsts.sort_unstable();
+        let n = firsts.len();
+        let median = (firsts[(n - 1) / 2] + firsts[n / 2]) as f64 / 2.0;
+        let later = rows.iter().map(|r| r.1).sum::<f64>() / n as f64;
+        let solved = rows.iter().map(|r| r.2).sum::<f64>() / n as f64;
+        eprintln!(
+            "first: median {median} min {} max {}; later mean {later:.1}; solved {solved:.3}",
+            firsts[0],
+            firsts[n - 1]
+        );
+        assert!(median < 600.0 && later < 150.0 && solved == 1.0);
     }
 }
