@@ -12,7 +12,7 @@ use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOption
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::memory::RobotModel;
 use mimic_learner::transfer::online::OnlineOptions;
-use mimic_learner::transfer::reward::{self, ImageTask};
+use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
 use mimic_learner::transfer::{
     OfflineRobot, OnlineRobot, RobotError, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
@@ -111,6 +111,10 @@ pub struct EvalArgs {
     /// Trial budget per constraint.
     #[arg(long, value_name = "N", default_value_t = 3000)]
     pub max_trials: usize,
+    /// The shape similarity the search uses: `aligned` (default) or
+    /// `hausdorff` (the paper's f1).
+    #[arg(long, value_name = "S", default_value = "aligned", value_parser = parse_similarity)]
+    pub similarity: Similarity,
     /// Worker threads (seeds run in parallel).
     #[arg(long, value_name = "T", default_value_t = 2)]
     pub threads: usize,
@@ -133,6 +137,14 @@ fn parse_numbers<const K: usize>(s: &str) -> std::result::Result<[f64; K], Strin
             .ok_or_else(|| format!("`{p}` in `{s}` is not a finite number"))?;
     }
     Ok(out)
+}
+
+fn parse_similarity(s: &str) -> std::result::Result<Similarity, String> {
+    match s {
+        "aligned" => Ok(Similarity::Aligned),
+        "hausdorff" => Ok(Similarity::Hausdorff),
+        other => Err(format!("unknown similarity `{other}` (aligned or hausdorff)")),
+    }
 }
 
 fn parse_xy(s: &str) -> std::result::Result<[f64; 2], String> {
@@ -552,6 +564,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     .code(MODEL)?;
     let mut scenario = Scenario::with_model(model, obstacle_series(a.constraints));
     scenario.max_trials = a.max_trials;
+    scenario.reward.similarity = a.similarity;
     let mut all = Vec::new();
     for &mode in &a.modes {
         let started = Instant::now();
