@@ -103,15 +103,41 @@ pub enum Command {
     /// Leave estopped or faulted (the arm must be at rest).
     #[command(after_help = EXIT_CODES)]
     Reset(SimpleArgs),
-    /// Start a simulated daemon, draw a five-pointed star with the gripper, report.
+    /// The learning demo: a simulated robot learns a human movement through its camera
     ///
-    /// Starts its own `mimicd --backend sim --clock virtual` on a fresh prefix
-    /// (demo-PID unless --prefix is given): the `mimicd` binary next to this
-    /// executable if there is one (or --daemon-bin), otherwise the same control
-    /// loop in-process. Then it moves the gripper to the star's first tip,
-    /// traces the star through the state stream, prints what the arm did and
-    /// shuts the daemon down.
-    #[command(after_help = EXIT_CODES)]
+    /// One command, nothing to set up (Al-Zubi & Sommer 2007, §3):
+    ///
+    /// 1. starts its own `mimicd --backend sim --clock virtual` on a fresh
+    ///    prefix (demo-PID unless --prefix is given): the `mimicd` binary next
+    ///    to this executable if there is one (or --daemon-bin), otherwise the
+    ///    same control loop in-process;
+    /// 2. trains the human model on SYNTHETIC obstacle-avoidance demonstrations
+    ///    (50 table movements around obstacles, "filmed" by the daemon's own
+    ///    camera configuration), in image pixels;
+    /// 3. runs continual transfer online through the daemon over --constraints
+    ///    obstacle sizes and positions (default 10): the robot calibrates on
+    ///    the 4 workspace corners, then for each obstacle tries trajectories
+    ///    until what its camera sees matches the human path and clears the
+    ///    obstacle, remembering every solution for the next one;
+    /// 4. runs the paper's tree Q-learning offline (in-process simulator, same
+    ///    camera and scene) on the first constraint, for its Q-tree;
+    /// 5. prints one line per constraint while it runs (stderr), then the table
+    ///    (constraint, trials, reward, Hausdorff distance, clearance, solved)
+    ///    and the summary, writes the figures and the robot model to --out,
+    ///    and shuts the daemon down (also on errors and Ctrl-C).
+    ///
+    /// Files in --out (default `mimic-demo-out` in the current directory,
+    /// created if missing): transfer-constraints.png (per constraint the human
+    /// and the robot's observed path in the image, like the paper's
+    /// Fig. 23-25), human-vs-robot.png (all constraints overlaid), q-tree.png
+    /// (the paper learner's Q-tree on the first two DCT coefficients, like
+    /// Fig. 22), robot-model.json (the robot's learned DCS).
+    ///
+    /// --json prints one object: the transfer report (`constraints`,
+    /// `summary`) plus `human`, `paper_offline`, `daemon`, `files`, `wall_s`.
+    /// Exit code 1 also when a constraint stays unsolved (the report is
+    /// printed).
+    #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
     Demo(DemoArgs),
     /// Record a running daemon to an MCAP file, without losing a cycle
     ///
@@ -270,6 +296,16 @@ pub struct SimpleArgs {
 /// Flags of `demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
+    /// Directory for the figures and the robot model (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "mimic-demo-out")]
+    pub out: PathBuf,
+    /// Obstacle sizes and positions to learn, in order.
+    #[arg(long, value_name = "N", default_value_t = 10,
+          value_parser = clap::value_parser!(u16).range(1..=40))]
+    pub constraints: u16,
+    /// Seed of the learners' random choices.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
     /// Print one JSON object with the results instead of the text report.
     #[arg(long)]
     pub json: bool,

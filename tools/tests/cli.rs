@@ -481,33 +481,56 @@ fn stop_aborts_a_move_that_another_process_waits_for() {
 }
 
 #[test]
-fn demo_draws_the_star_with_a_child_daemon_and_in_process() {
+fn demo_learns_the_obstacles_with_a_child_daemon_and_in_process() {
     mimicd_bin();
-    let r = mimic(&["demo"]);
+    let dir = std::env::temp_dir().join(format!("mimic-demo-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("text");
+    let r = mimic(&["demo", "--constraints", "2", "--out", out.to_str().unwrap()]);
     assert_eq!(r.code(), 0, "{}\n{}", r.stdout, r.stderr);
     for needle in [
-        "five-pointed star",
         "mimicd child process",
-        "100 waypoints",
-        "control cycles",
-        "gripper path",
-        "off the outline",
-        "final position",
-        "peak joint speed",
+        "SYNTHETIC",
+        "constraint",
+        "Hausdorff",
+        "clearance",
+        "solved              2/2",
+        "including the 4 calibration moves",
+        "paper learner, offline, first constraint:",
         "stopped cleanly",
     ] {
         assert!(r.stdout.contains(needle), "no '{needle}' in:\n{}", r.stdout);
     }
+    assert!(r.stderr.contains("[2/2]"), "no progress in:\n{}", r.stderr);
+    for file in [
+        "robot-model.json",
+        "transfer-constraints.png",
+        "human-vs-robot.png",
+        "q-tree.png",
+    ] {
+        let len = std::fs::metadata(out.join(file)).map_or(0, |m| m.len());
+        assert!(len > 1000, "{file}: {len} bytes");
+    }
 
-    let r = mimic(&["demo", "--in-process", "--json"]);
+    let out = dir.join("json");
+    let r = mimic(&[
+        "demo",
+        "--in-process",
+        "--json",
+        "--constraints",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(r.code(), 0, "{}\n{}", r.stdout, r.stderr);
     let v = r.json();
-    assert_eq!(v["daemon"], "in-process");
-    assert_eq!(v["figure"]["waypoints"], 100);
-    assert_eq!(v["star"]["result"], "finished");
-    assert!(v["star"]["cycles"].as_u64().unwrap() >= 8000);
-    assert!(v["final_error_m"].as_f64().unwrap() < 1e-4);
-    let fraction = v["peak_joint_speed"]["fraction_of_limit"].as_f64().unwrap();
-    assert!(fraction > 0.0 && fraction <= 1.0, "{fraction}");
-    assert!(v["path_length_m"].as_f64().unwrap() > 1.0);
+    assert_eq!(v["daemon"]["kind"], "in-process");
+    let constraints = v["constraints"].as_array().unwrap();
+    assert_eq!(constraints.len(), 1);
+    assert_eq!(constraints[0]["solved"], true);
+    assert_eq!(v["summary"]["calibration_trials"], 4);
+    assert!(v["summary"]["first_trials"].as_u64().unwrap() >= 5);
+    assert!(v["paper_offline"]["trials"].as_u64().unwrap() >= 1);
+    assert_eq!(v["files"].as_array().unwrap().len(), 4);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -143,7 +143,9 @@ fn parse_similarity(s: &str) -> std::result::Result<Similarity, String> {
     match s {
         "aligned" => Ok(Similarity::Aligned),
         "hausdorff" => Ok(Similarity::Hausdorff),
-        other => Err(format!("unknown similarity `{other}` (aligned or hausdorff)")),
+        other => Err(format!(
+            "unknown similarity `{other}` (aligned or hausdorff)"
+        )),
     }
 }
 

@@ -335,11 +335,15 @@ impl Learner for TreeQLearner {
                 match eval.try_theta(&theta) {
                     Ok(t) => {
                         let r = t.score.reward;
+                        let solved = t.score.solved;
                         samples.push((action.clone(), r));
-                        if best.as_ref().is_none_or(|b| r > b.1) {
+                        // The solving action becomes the final state even if
+                        // another of the n scored higher (the success test is
+                        // not the reward), so the tree ends at the solution.
+                        if solved || best.as_ref().is_none_or(|b| r > b.1) {
                             best = Some((action, r));
                         }
-                        if t.score.solved {
+                        if solved {
                             break;
                         }
                     }

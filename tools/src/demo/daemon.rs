@@ -17,6 +17,8 @@ use mimic_daemon::runtime::RunReport;
 const START_TIMEOUT: Duration = Duration::from_secs(10);
 /// Longest wait for a daemon to brake and exit after it was told to stop.
 const STOP_TIMEOUT: Duration = Duration::from_secs(10);
+/// Pause between checks of the Ctrl-C flag.
+const INTERRUPT_POLL: Duration = Duration::from_millis(50);
 /// Pause between connection attempts.
 const CONNECT_POLL: Duration = Duration::from_millis(20);
 
@@ -68,8 +70,56 @@ impl Launch {
             .and_then(|exe| exe.parent().map(|dir| dir.join("mimicd")));
         Ok(match sibling {
             Some(path) if path.is_file() => Launch::Binary(path),
-            _ => Launch::InProcess,
+            Some(path) => match build_sibling(&path) {
+                Ok(()) if path.is_file() => Launch::Binary(path),
+                Ok(()) => Launch::InProcess,
+                Err(why) => {
+                    eprintln!("  .. could not build mimicd ({why}); running the loop in-process");
+                    Launch::InProcess
+                }
+            },
+            None => Launch::InProcess,
         })
+    }
+}
+
+/// Under `cargo run` (which sets `CARGO` and `CARGO_MANIFEST_DIR`), builds
+/// the `mimicd` binary next to this executable with the same profile, so that
+/// the demo runs the daemon as its own process on a fresh checkout too. A
+/// no-op outside cargo.
+fn build_sibling(path: &Path) -> Result<(), String> {
+    let (Some(cargo), Some(manifest)) = (
+        std::env::var_os("CARGO"),
+        std::env::var_os("CARGO_MANIFEST_DIR"),
+    ) else {
+        return Ok(());
+    };
+    let profile = path
+        .parent()
+        .and_then(|d| d.file_name())
+        .and_then(|n| n.to_str())
+        .unwrap_or("debug");
+    let mut cmd = std::process::Command::new(cargo);
+    cmd.args(["build", "-q", "-p", "mimic-daemon", "--bin", "mimicd"]);
+    match profile {
+        "debug" => {}
+        "release" => {
+            cmd.arg("--release");
+        }
+        other => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    eprintln!("  .. building mimicd ({profile}) to run the daemon as its own process ...");
+    let status = cmd
+        .current_dir(Path::new(&manifest).join(".."))
+        .stdin(std::process::Stdio::null())
+        .status()
+        .map_err(|e| format!("running cargo: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("cargo build exited with {status}"))
     }
 }
 
@@ -151,6 +201,41 @@ impl DemoDaemon {
             Running::Child { path, .. } => Some(path),
             _ => None,
         }
+    }
+
+    /// Stops the daemon when `interrupted` becomes true (Ctrl-C), from a
+    /// watcher thread, so that whatever waits on the daemon fails at once.
+    /// The watcher ends when the returned guard is dropped, which
+    /// [`DemoDaemon::shutdown`] needs first (it borrows the daemon).
+    pub fn stop_on(&self, interrupted: Arc<AtomicBool>) -> anyhow::Result<InterruptWatch<'_>> {
+        let target = match &self.running {
+            Running::Child { child, .. } => Target::Pid(child.id()),
+            Running::InProcess { stop, .. } => Target::Flag(Arc::clone(stop)),
+            Running::Gone => Target::Nothing,
+        };
+        let done = Arc::new(AtomicBool::new(false));
+        let finished = Arc::clone(&done);
+        let thread = std::thread::Builder::new()
+            .name("demo-interrupt".into())
+            .spawn(move || {
+                while !finished.load(Ordering::Relaxed) {
+                    if interrupted.load(Ordering::Relaxed) {
+                        match &target {
+                            Target::Pid(pid) => terminate_pid(*pid),
+                            Target::Flag(stop) => stop.store(true, Ordering::Relaxed),
+                            Target::Nothing => {}
+                        }
+                        return;
+                    }
+                    std::thread::sleep(INTERRUPT_POLL);
+                }
+            })
+            .context("starting the Ctrl-C watcher")?;
+        Ok(InterruptWatch {
+            done,
+            thread: Some(thread),
+            _daemon: std::marker::PhantomData,
+        })
     }
 
     /// Waits until the daemon serves `prefix`.
@@ -257,9 +342,43 @@ impl Drop for DemoDaemon {
     }
 }
 
+/// What the Ctrl-C watcher stops.
+#[derive(Debug)]
+enum Target {
+    /// The child's pid (not reaped while the watcher runs: the watcher
+    /// borrows the daemon, and only `shutdown` and drop reap it).
+    Pid(u32),
+    /// The in-process loop's stop flag.
+    Flag(Arc<AtomicBool>),
+    Nothing,
+}
+
+/// The Ctrl-C watcher of [`DemoDaemon::stop_on`]; dropping it ends and joins
+/// the watcher thread.
+#[derive(Debug)]
+pub struct InterruptWatch<'a> {
+    done: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    _daemon: std::marker::PhantomData<&'a DemoDaemon>,
+}
+
+impl Drop for InterruptWatch<'_> {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
 /// Sends SIGTERM to `child`.
 fn terminate(child: &Child) {
-    if let Ok(pid) = libc::pid_t::try_from(child.id()) {
+    terminate_pid(child.id());
+}
+
+/// Sends SIGTERM to the child process `pid`.
+fn terminate_pid(pid: u32) {
+    if let Ok(pid) = libc::pid_t::try_from(pid) {
         // SAFETY: kill has no memory-safety preconditions; the pid is our own
         // child, not yet reaped, so it cannot have been reused.
         unsafe {

@@ -1,61 +1,84 @@
-//! `mimic demo`: start a simulated daemon, draw a five-pointed star with the
-//! gripper, report how well the arm followed it, shut the daemon down.
+//! `mimic demo`: the learning demo (Al-Zubi & Sommer 2007, §3). Starts a
+//! simulated daemon, trains the human model on SYNTHETIC obstacle-avoidance
+//! demonstrations filmed by the daemon's camera, lets the robot learn the
+//! movement online through the daemon over a series of obstacles (continual
+//! transfer), runs the paper's tree Q-learning offline on the first obstacle
+//! for its Q-tree, prints the results, writes the figures and the robot model,
+//! and shuts the daemon down.
 //!
-//! The figure and the commands are fixed, and the daemon is deterministic, so
-//! every run draws the same star with the same cycle counts; only wall times
-//! (and, on a badly overloaded machine, the number of samples this reader
-//! missed) vary.
+//! Everything is seeded and the daemon runs on the virtual clock, so a run
+//! with the same seed learns the same way; only wall times vary.
 
-mod canvas;
 mod daemon;
-mod figure;
-mod metrics;
+mod figures;
 mod report;
-mod trace;
 
-use std::sync::atomic::AtomicBool;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
+use anyhow::{Context, anyhow};
 use mimic_daemon::client::Client;
-use mimic_shm_types::{CommandRequest, StateSample};
+use mimic_daemon::config::DaemonConfig;
+use mimic_learner::model::HumanModel;
+use mimic_learner::synth::table::TableObstacleOptions;
+use mimic_learner::transfer::continual::{self, Mode, Outcome, Progress, RunOptions};
+use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
+use mimic_learner::transfer::online::OnlineOptions;
+use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
+use mimic_learner::transfer::{OfflineRobot, OnlineRobot, TrajectorySpec};
+use mimic_sim::Camera;
 
 use crate::cli::DemoArgs;
-use crate::link;
 use crate::output::{Exit, Out};
 use crate::watch::interrupt_flag;
 
 use self::daemon::{DemoDaemon, Launch};
-use self::figure::{Star, Xy};
-use self::metrics::Metrics;
-use self::trace::Trace;
 
-/// Time to move from the rest pose to the star's first tip, seconds.
-const APPROACH_S: f64 = 1.0;
-/// Time to draw the star, seconds.
-const STAR_S: f64 = 8.0;
-/// Longest wall time one goal of the demo may take.
-const GOAL_TIMEOUT: Duration = Duration::from_secs(60);
+/// Longest wait for the daemon's configuration.
+const CONFIG_TIMEOUT: Duration = Duration::from_secs(5);
 
-/// Everything the demo did, for the report.
+/// The human model and how it was made.
 #[derive(Debug)]
-pub struct Drawing {
-    /// The figure.
-    pub star: Star,
-    /// The waypoints sent for the star.
-    pub waypoints: Vec<Xy>,
-    /// The state before anything moved.
-    pub initial: StateSample,
-    /// Commanded duration of the approach, seconds.
-    pub approach_s: f64,
-    /// Commanded duration of the star, seconds.
-    pub star_s: f64,
-    /// The move to the first tip.
-    pub approach: Trace,
-    /// The star itself.
-    pub drawing: Trace,
-    /// How well the arm followed the star.
-    pub metrics: Metrics,
+pub struct Human {
+    /// The model, in image pixels.
+    pub model: HumanModel,
+    /// Its synthetic label.
+    pub label: String,
+    /// Demonstrations it was trained on.
+    pub demos: usize,
+    /// Wall time of the training.
+    pub train_time: Duration,
+}
+
+/// The online transfer through the daemon.
+#[derive(Debug)]
+pub struct Online {
+    /// The daemon's effective configuration.
+    pub config: DaemonConfig,
+    /// The human model.
+    pub human: Human,
+    /// What the robot learned.
+    pub outcome: Outcome,
+    /// Wall time of the transfer (calibration included).
+    pub wall: Duration,
+}
+
+/// The paper learner's offline run on the first constraint.
+#[derive(Debug)]
+pub struct PaperRun {
+    /// Its outcome (one constraint).
+    pub outcome: Outcome,
+    /// Wall time.
+    pub wall: Duration,
+}
+
+/// Where the files went.
+#[derive(Debug, Default)]
+pub struct Files {
+    /// The files written, in order.
+    pub written: Vec<PathBuf>,
 }
 
 /// Runs `demo`.
@@ -64,101 +87,207 @@ pub fn run(prefix: Option<&str>, args: &DemoArgs) -> anyhow::Result<Exit> {
     let interrupted = interrupt_flag()?;
     let prefix = prefix.map_or_else(|| format!("demo-{}", std::process::id()), str::to_owned);
     let launch = Launch::choose(args.daemon_bin.as_deref(), args.in_process)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating the output directory {}", args.out.display()))?;
     let mut out = Out::new();
-    if !args.json {
+    let text = !args.json;
+    if text {
         report::header(&mut out)?;
     }
-    let (daemon, mut client) = DemoDaemon::start(&prefix, &launch)?;
-    if !args.json {
+    let (daemon, client) = DemoDaemon::start(&prefix, &launch)?;
+    if text {
         report::daemon_line(&mut out, &daemon.describe(), &prefix)?;
     }
-    let drawn = draw(&mut client, &interrupted, &mut out, args.json);
-    drop(client);
+    let online = {
+        let _watch = daemon.stop_on(Arc::clone(&interrupted))?;
+        learn_online(client, &prefix, args, &mut out)
+    };
     // Stop the daemon whatever happened; report the first failure.
-    let stopped = daemon_summary(daemon);
-    let drawn = drawn?;
-    let (kind, binary, stopped) = stopped;
-    let stopped = stopped?;
-    if args.json {
-        out.json_pretty(&report::json(
-            &prefix,
-            kind,
-            binary.as_deref(),
-            &drawn,
-            &stopped,
-            wall.elapsed(),
-        ))?;
-    } else {
-        report::text(&mut out, &drawn, &stopped, wall.elapsed())?;
-    }
-    out.flush()?;
-    Ok(Exit::Success)
-}
-
-type Summary = (&'static str, Option<String>, anyhow::Result<String>);
-
-fn daemon_summary(daemon: DemoDaemon) -> Summary {
     let kind = daemon.kind();
     let binary = daemon.binary().map(|p| p.display().to_string());
-    (kind, binary, daemon.shutdown())
+    let stopped = daemon.shutdown();
+    if interrupted.load(Ordering::Relaxed) {
+        return Err(anyhow!(
+            "interrupted (Ctrl-C); the demo daemon was stopped ({})",
+            match &stopped {
+                Ok(how) => how.clone(),
+                Err(e) => format!("{e:#}"),
+            }
+        ));
+    }
+    let online = online?;
+    let stopped = stopped?;
+    progress_line(&format!("daemon: {stopped}"));
+
+    if interrupted.load(Ordering::Relaxed) {
+        return Err(anyhow!("interrupted (Ctrl-C); the demo daemon was stopped"));
+    }
+    let paper = paper_offline(&online, args.seed)?;
+    let files = figures::write_all(&args.out, &online, &paper)?;
+    let wall = wall.elapsed();
+    let solved = online.outcome.report.constraints.iter().all(|c| c.solved);
+    if args.json {
+        let daemon = report::DaemonInfo {
+            prefix: &prefix,
+            kind,
+            binary: binary.as_deref(),
+            stopped: &stopped,
+        };
+        out.json_pretty(&report::json(&daemon, &online, &paper, &files, wall)?)?;
+    } else {
+        report::text(&mut out, &online, &paper, &files, &stopped, wall)?;
+    }
+    out.flush()?;
+    Ok(if solved { Exit::Success } else { Exit::Failed })
 }
 
-/// The approach and the star.
-fn draw(
-    client: &mut Client,
-    interrupted: &AtomicBool,
+/// A progress line on stderr (stdout carries the report).
+fn progress_line(text: &str) {
+    eprintln!("  .. {text}");
+}
+
+/// Trains the human model and runs the continual transfer through the daemon.
+fn learn_online(
+    mut client: Client,
+    prefix: &str,
+    args: &DemoArgs,
     out: &mut Out,
-    quiet: bool,
-) -> anyhow::Result<Drawing> {
-    let star = Star::DEMO;
-    let initial = link::latest(client)?;
-    if !quiet {
-        report::arm_line(out, &initial)?;
+) -> anyhow::Result<Online> {
+    let text = client
+        .config_text(CONFIG_TIMEOUT)
+        .context("reading the demo daemon's configuration")?;
+    let config = DaemonConfig::from_toml(&text)
+        .map_err(|e| anyhow!("the demo daemon's configuration cannot be read: {e}"))?;
+    drop(client);
+
+    progress_line("training the human model on SYNTHETIC demonstrations ...");
+    let camera = Camera::new(&config.camera)
+        .map_err(|e| anyhow!("the daemon's camera configuration: {e}"))?;
+    let plane_z = config.sim.plane.z() + config.scene.marker.offset;
+    let table = TableObstacleOptions::default();
+    let started = Instant::now();
+    let model = synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
+        .map_err(|e| anyhow!("training the human model: {e}"))?;
+    let human = Human {
+        label: model
+            .synthetic
+            .clone()
+            .unwrap_or_else(|| "synthetic".to_owned()),
+        demos: table.count,
+        train_time: started.elapsed(),
+        model,
+    };
+    if !args.json {
+        report::human_line(out, &human, &config)?;
     }
 
-    let id = client.next_request_id();
-    let to_start = CommandRequest::plane_move(id, APPROACH_S, &[star.start()])
-        .map_err(|r| anyhow::anyhow!("building the approach: {r}"))?;
-    let approach = trace::run_goal(client, &to_start, "approach", GOAL_TIMEOUT, interrupted)?;
-    if !quiet {
-        report::step_line(
-            out,
-            "1. approach",
-            &format!(
-                "to the first tip ({:.3}, {:.3}) m in {APPROACH_S:.1} s",
-                star.start()[0],
-                star.start()[1]
-            ),
-            &approach,
-        )?;
+    let constraints = obstacle_series(usize::from(args.constraints));
+    let count = constraints.len();
+    let scenario = Scenario::with_model(human.model.clone(), constraints);
+    let workspace = config.scene.workspace;
+    if !args.json {
+        report::scenario_line(out, count, args.seed)?;
     }
-
-    let waypoints = star.waypoints();
-    let id = client.next_request_id();
-    let request = CommandRequest::plane_move(id, STAR_S, &waypoints)
-        .map_err(|r| anyhow::anyhow!("building the star: {r}"))?;
-    let drawing = trace::run_goal(client, &request, "star", GOAL_TIMEOUT, interrupted)
-        .context("drawing the star")?;
-    if !quiet {
-        report::step_line(
-            out,
-            "2. star",
-            &format!(
-                "{} waypoints on 5 strokes in {STAR_S:.1} s",
-                waypoints.len()
-            ),
-            &drawing,
-        )?;
-    }
-    let metrics = Metrics::measure(&drawing, &star.outline(), &waypoints, initial.ee[2], STAR_S);
-    Ok(Drawing {
-        star,
-        waypoints,
-        initial,
-        approach_s: APPROACH_S,
-        star_s: STAR_S,
-        approach,
-        drawing,
-        metrics,
+    let mut robot = OnlineRobot::connect(prefix, None, OnlineOptions::default())
+        .map_err(|e| anyhow!("connecting the learner to the demo daemon: {e}"))?;
+    progress_line("calibrating: the robot visits the 4 workspace corners ...");
+    let started = Instant::now();
+    let mut progress = |event: Progress<'_>| match event {
+        Progress::Calibrated { image_corners } => {
+            let c = image_corners
+                .iter()
+                .map(|p| format!("({:.0}, {:.0})", p[0], p[1]))
+                .collect::<Vec<_>>()
+                .join(" ");
+            progress_line(&format!(
+                "calibrated: corners seen at {c} px  [{:.1} s]",
+                started.elapsed().as_secs_f64()
+            ));
+        }
+        Progress::Begin { index, name, of } => {
+            progress_line(&format!("[{}/{of}] {name}: learning ...", index + 1));
+        }
+        Progress::Done { index, report } => {
+            progress_line(&format!(
+                "[{}/{count}] {}: {} in {} trials, reward {:.3}, Hausdorff {:.1} px  [{:.1} s]",
+                index + 1,
+                report.name,
+                if report.solved {
+                    "solved"
+                } else {
+                    "NOT solved"
+                },
+                report.trials,
+                report.reward,
+                report.hausdorff_px,
+                started.elapsed().as_secs_f64()
+            ));
+        }
+    };
+    let outcome = continual::run(
+        &mut robot,
+        &scenario,
+        &workspace,
+        &RunOptions {
+            mode: Mode::Default,
+            seed: args.seed,
+        },
+        None,
+        &mut progress,
+    )
+    .map_err(|e| anyhow!("online transfer: {e}"))?;
+    let wall = started.elapsed();
+    Ok(Online {
+        config,
+        human,
+        outcome,
+        wall,
     })
+}
+
+/// The paper's tree Q-learning, offline (in-process simulator with the
+/// daemon's sim, scene and camera), on the first constraint only.
+fn paper_offline(online: &Online, seed: u64) -> anyhow::Result<PaperRun> {
+    let config = &online.config;
+    let workspace = config.scene.workspace;
+    // The online run's first constraint (a series' first depends on its length).
+    let first = obstacle_series(online.outcome.report.constraints.len())
+        .into_iter()
+        .next()
+        .ok_or_else(|| anyhow!("the obstacle series is empty"))?;
+    progress_line(&format!(
+        "paper learner (tree Q-learning), offline, on {} ...",
+        first.name
+    ));
+    let scenario = Scenario::with_model(online.human.model.clone(), vec![first]);
+    let mut robot = OfflineRobot::new(
+        TrajectorySpec::new(workspace.centre()),
+        &config.sim,
+        &config.scene,
+        &config.camera,
+    )
+    .map_err(|e| anyhow!("the offline robot: {e}"))?;
+    let started = Instant::now();
+    let outcome = continual::run(
+        &mut robot,
+        &scenario,
+        &workspace,
+        &RunOptions {
+            mode: Mode::Paper,
+            seed,
+        },
+        None,
+        &mut |_| {},
+    )
+    .map_err(|e| anyhow!("the paper learner, offline: {e}"))?;
+    let wall = started.elapsed();
+    if let Some(c) = outcome.report.constraints.first() {
+        progress_line(&format!(
+            "paper learner, offline: {} in {} trials  [{:.1} s]",
+            if c.solved { "solved" } else { "NOT solved" },
+            c.trials,
+            wall.as_secs_f64()
+        ));
+    }
+    Ok(PaperRun { outcome, wall })
 }
