@@ -24,6 +24,22 @@ use crate::run::{Code, Failure, INPUT, MODEL, OUTPUT, ROBOT, UNSOLVED, usage};
 
 type Result<T> = std::result::Result<T, Failure>;
 
+/// Like [`Code`], for errors whose message already includes their cause
+/// (the library's `thiserror` messages name the file and the cause): only
+/// the message is kept, so the cause is not printed twice.
+trait Flat<T> {
+    fn flat(self, code: u8) -> Result<T>;
+}
+
+impl<T, E: std::fmt::Display> Flat<T> for std::result::Result<T, E> {
+    fn flat(self, code: u8) -> Result<T> {
+        self.map_err(|e| Failure {
+            code,
+            error: anyhow!("{e}"),
+        })
+    }
+}
+
 /// `transfer`.
 #[derive(Debug, Args)]
 pub struct TransferArgs {
@@ -182,7 +198,7 @@ fn transfer_failure(e: TransferError) -> Failure {
     };
     Failure {
         code,
-        error: anyhow!(e).context("transfer stopped; the robot model file was not written"),
+        error: anyhow!("{e}").context("transfer stopped; the robot model file was not written"),
     }
 }
 
@@ -256,7 +272,7 @@ pub fn print_table(report: &Report) {
 
 /// `mimic-learner transfer`.
 pub fn transfer(a: &TransferArgs) -> Result<()> {
-    let scenario = Scenario::load(&a.scenario).code(INPUT)?;
+    let scenario = Scenario::load(&a.scenario).flat(INPUT)?;
     let options = RunOptions {
         mode: a.mode,
         seed: a.seed,
@@ -294,7 +310,7 @@ pub fn transfer(a: &TransferArgs) -> Result<()> {
     }
     .map_err(transfer_failure)?;
     let elapsed = started.elapsed().as_secs_f64();
-    outcome.model.save(&a.out).code(OUTPUT)?;
+    outcome.model.save(&a.out).flat(OUTPUT)?;
     let report = &outcome.report;
     if a.json {
         let text = serde_json::to_string_pretty(report).code(OUTPUT)?;
@@ -340,7 +356,7 @@ struct FeedReport {
 
 /// `mimic-learner feed`.
 pub fn feed(a: &FeedArgs) -> Result<()> {
-    let model = RobotModel::load(&a.robot_model).code(INPUT)?;
+    let model = RobotModel::load(&a.robot_model).flat(INPUT)?;
     let obstacle = a.obstacle.map(|o| TableObstacle {
         center: [o[0], o[1]],
         radius: o[2],
@@ -488,7 +504,7 @@ pub fn image_model(a: &ImageModelArgs) -> Result<()> {
         seed: a.seed,
         ..ImageFitOptions::default()
     };
-    let model = synthetic_image_model(&camera, plane_z, &table, &fit).code(MODEL)?;
+    let model = synthetic_image_model(&camera, plane_z, &table, &fit).flat(MODEL)?;
     write_atomic(&a.out, &model.to_json().code(MODEL)?)?;
     eprintln!(
         "wrote a human model of {} SYNTHETIC obstacle-avoidance demos filmed by the simulator's default camera to {}",
