@@ -15,7 +15,7 @@ use mimic_learner::transfer::online::OnlineOptions;
 use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
 use mimic_learner::transfer::{
-    OfflineRobot, OnlineRobot, RobotError, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
+    OfflineRobot, OnlineRobot, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
 };
 use mimic_sim::{CameraConfig, SceneConfig, SimConfig, Workspace};
 use serde::Serialize;
@@ -667,10 +667,4 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&all).code(OUTPUT)?);
     }
     Ok(())
-}
-
-/// The robot error of a refused or failed action, for messages.
-#[allow(dead_code)]
-fn robot_message(e: &RobotError) -> String {
-    e.to_string()
 }

@@ -177,7 +177,6 @@ impl TrialRobot for OfflineRobot {
                 });
             }
         };
-        let before = self.q;
         self.q = approach;
         match self.check_path(&points) {
             Ok(q) => {
@@ -193,7 +192,6 @@ impl TrialRobot for OfflineRobot {
             Err(waypoint) => {
                 // mimicd refuses the goal before moving; the arm stays at the
                 // approach point it has already reached.
-                let _ = before;
                 Ok(TrialOutcome::Refused {
                     reason: format!("way point {waypoint} is out of reach"),
                     waypoint: Some(waypoint),
