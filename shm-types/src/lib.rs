@@ -37,6 +37,7 @@ pub mod journal;
 pub mod scene;
 pub mod services;
 pub mod state;
+pub mod udp;
 
 pub use camera::{FrameFormat, FrameHeader, PointStatus};
 pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
