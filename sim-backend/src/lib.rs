@@ -56,6 +56,7 @@
 mod arm;
 mod camera;
 mod config;
+pub mod emulator;
 mod kinematics;
 mod limits;
 mod plane;
