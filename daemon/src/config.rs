@@ -25,6 +25,44 @@ pub enum ClockKind {
 pub enum BackendKind {
     /// The simulated RX90 (`mimic-sim`), in-process.
     Sim,
+    /// A real arm controller, or `mimic-hw-emulator`, over the cyclic UDP
+    /// protocol (`[udp]` section, flag `--robot`).
+    Udp,
+}
+
+/// The UDP hardware driver (`backend = "udp"`, see `udp_backend`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UdpConfig {
+    /// The arm controller's address, `HOST:PORT` (flag `--robot`); required
+    /// with `backend = "udp"`.
+    pub robot: Option<String>,
+    /// Local address to bind, `IP:PORT`; unset binds any address of the
+    /// robot's family on a free port.
+    pub bind: Option<String>,
+    /// This many control cycles in a row without a fresh state from the arm
+    /// (lost or late packets) fault the daemon with `link_lost`. Default 20
+    /// (20 ms at 1 kHz, like Franka FCI's limit).
+    pub max_lost_states: u32,
+    /// Longest wait at start for the arm to answer (`Welcome` and its first
+    /// state), milliseconds; the `Hello` is repeated every 100 ms.
+    pub handshake_timeout_ms: u64,
+    /// Longest a reset waits for the arm, milliseconds: for a new session if
+    /// the link was lost, then for the arm to leave its protective stop. The
+    /// loop waits with it (the arm is at rest then).
+    pub reset_timeout_ms: u64,
+}
+
+impl Default for UdpConfig {
+    fn default() -> Self {
+        UdpConfig {
+            robot: None,
+            bind: None,
+            max_lost_states: 20,
+            handshake_timeout_ms: 2000,
+            reset_timeout_ms: 500,
+        }
+    }
 }
 
 /// Per-joint motion limits the setpoint stream never exceeds.
@@ -104,6 +142,8 @@ pub struct DaemonConfig {
     /// The simulated camera (sim backend): intrinsics, pose, distortion, noise,
     /// frame rate, `render` or `fast` mode.
     pub camera: mimic_sim::CameraConfig,
+    /// The UDP hardware driver (`backend = "udp"`).
+    pub udp: UdpConfig,
 }
 
 impl Default for DaemonConfig {
@@ -122,6 +162,7 @@ impl Default for DaemonConfig {
             realtime: RealtimeConfig::default(),
             scene: mimic_sim::SceneConfig::default(),
             camera: mimic_sim::CameraConfig::default(),
+            udp: UdpConfig::default(),
         }
     }
 }
@@ -296,6 +337,71 @@ impl DaemonConfig {
         {
             return Err(invalid("realtime.fifo_priority", p, "1 to 99"));
         }
+        self.validate_udp()
+    }
+
+    fn validate_udp(&self) -> Result<(), ConfigError> {
+        let invalid =
+            |field: &'static str, value: String, expected: &'static str| ConfigError::Invalid {
+                field,
+                value,
+                expected,
+            };
+        let udp = &self.udp;
+        if !(1..=10_000).contains(&udp.max_lost_states) {
+            return Err(invalid(
+                "udp.max_lost_states",
+                udp.max_lost_states.to_string(),
+                "1 to 10000 cycles",
+            ));
+        }
+        for (field, ms) in [
+            ("udp.handshake_timeout_ms", udp.handshake_timeout_ms),
+            ("udp.reset_timeout_ms", udp.reset_timeout_ms),
+        ] {
+            if !(1..=60_000).contains(&ms) {
+                return Err(invalid(field, ms.to_string(), "1 to 60000 ms"));
+            }
+        }
+        let has_port = |a: &str| {
+            a.rsplit_once(':')
+                .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok())
+        };
+        if let Some(bind) = &udp.bind
+            && !has_port(bind)
+        {
+            return Err(invalid(
+                "udp.bind",
+                format!("{bind:?}"),
+                "an address IP:PORT",
+            ));
+        }
+        if self.backend == BackendKind::Udp {
+            match &udp.robot {
+                None => {
+                    return Err(invalid(
+                        "udp.robot",
+                        "none".to_owned(),
+                        "the arm's address HOST:PORT (flag --robot) with backend = udp",
+                    ));
+                }
+                Some(robot) if !has_port(robot) => {
+                    return Err(invalid(
+                        "udp.robot",
+                        format!("{robot:?}"),
+                        "an address HOST:PORT",
+                    ));
+                }
+                Some(_) => {}
+            }
+            if self.clock != ClockKind::Realtime {
+                return Err(invalid(
+                    "clock",
+                    format!("{:?}", self.clock),
+                    "realtime with backend = udp (the arm streams on wall-clock time)",
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -354,5 +460,38 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("typo_field"), "{e}");
+    }
+
+    #[test]
+    fn the_udp_backend_needs_a_robot_and_the_realtime_clock() {
+        let c = DaemonConfig::from_toml(
+            "backend = \"udp\"\n[udp]\nrobot = \"127.0.0.1:30200\"\nmax_lost_states = 5\n",
+        )
+        .unwrap();
+        assert_eq!(c.backend, BackendKind::Udp);
+        assert_eq!(c.udp.robot.as_deref(), Some("127.0.0.1:30200"));
+        assert_eq!(c.udp.max_lost_states, 5);
+        assert_eq!(c.udp.handshake_timeout_ms, 2000);
+        assert_eq!(DaemonConfig::from_toml(&c.to_toml()).unwrap(), c);
+
+        let e = DaemonConfig::from_toml("backend = \"udp\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("udp.robot"), "{e}");
+        let e = DaemonConfig::from_toml(
+            "backend = \"udp\"\nclock = \"virtual\"\n[udp]\nrobot = \"arm:30200\"",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("clock"), "{e}");
+        let e = DaemonConfig::from_toml("[udp]\nrobot = \"arm\"\nmax_lost_states = 0")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("udp.max_lost_states"), "{e}");
+        // A robot address needs its port.
+        let e = DaemonConfig::from_toml("backend = \"udp\"\n[udp]\nrobot = \"arm\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("HOST:PORT"), "{e}");
     }
 }

@@ -46,3 +46,4 @@ pub mod reference;
 pub mod replay;
 pub mod runtime;
 pub mod streams;
+pub mod udp_backend;

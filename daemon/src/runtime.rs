@@ -237,10 +237,13 @@ fn apply_realtime(config: &DaemonConfig) {
 /// Runs the daemon until `stop` is set, then brakes the arm to rest and
 /// returns. Blocks the calling thread, which becomes the loop thread.
 pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, RuntimeError> {
-    let backend = match config.backend {
-        BackendKind::Sim => SimBackend::new(config.sim),
-    };
-    run_with_backend(config, backend, stop)
+    match config.backend {
+        BackendKind::Sim => run_with_backend(config, SimBackend::new(config.sim), stop),
+        BackendKind::Udp => {
+            let settings = crate::udp_backend::UdpSettings::from_config(config);
+            run_with_backend(config, crate::udp_backend::UdpBackend::new(settings), stop)
+        }
+    }
 }
 
 /// What publishers without overflow do with a full subscriber, by clock.

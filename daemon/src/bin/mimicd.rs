@@ -1,8 +1,8 @@
 //! `mimicd`: the mimic control daemon.
 //!
 //! ```text
-//! mimicd [--config FILE] [--prefix P] [--backend sim] [--clock realtime|virtual]
-//!        [--rate-hz HZ] [--print-config] [--log-level LEVEL]
+//! mimicd [--config FILE] [--prefix P] [--backend sim|udp] [--robot HOST:PORT]
+//!        [--clock realtime|virtual] [--rate-hz HZ] [--print-config] [--log-level LEVEL]
 //! ```
 //! Flags override the file; the file overrides the defaults. SIGINT and
 //! SIGTERM stop the arm and exit 0.
@@ -31,6 +31,10 @@ struct Args {
     /// Backend to drive.
     #[arg(long, value_enum)]
     backend: Option<BackendKind>,
+    /// The arm controller (or `mimic-hw-emulator`) to drive with
+    /// `--backend udp`, HOST:PORT.
+    #[arg(long, value_name = "HOST:PORT")]
+    robot: Option<String>,
     /// Clock that paces the loop.
     #[arg(long, value_enum)]
     clock: Option<ClockKind>,
@@ -55,6 +59,9 @@ fn load(args: &Args) -> anyhow::Result<DaemonConfig> {
     }
     if let Some(b) = args.backend {
         config.backend = b;
+    }
+    if let Some(r) = &args.robot {
+        config.udp.robot = Some(r.clone());
     }
     if let Some(c) = args.clock {
         config.clock = c;

@@ -769,10 +769,12 @@ pub fn sample_track(
 /// The simulated servo's delay behind a moving setpoint, seconds: `2ζ/ω`
 /// (a critically damped second-order lag's delay for a ramp), less half a
 /// control period (the zero-order hold of a setpoint that is the reference at
-/// the end of its cycle).
+/// the end of its cycle). For the UDP backend the configured servo model
+/// stands in for the arm's (it is what `mimic-hw-emulator` runs; a real arm's
+/// delay should be measured and configured).
 pub fn servo_delay_s(config: &DaemonConfig) -> f64 {
     match config.backend {
-        BackendKind::Sim => {
+        BackendKind::Sim | BackendKind::Udp => {
             let servo = &config.sim.servo;
             let omega = servo.natural_frequency();
             let lag = if omega > 0.0 {
