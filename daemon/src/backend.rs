@@ -5,7 +5,7 @@
 //! [`Backend::write`] run once per control cycle and must be short,
 //! allocation-free and non-blocking; [`Backend::stop`] runs once at the end.
 
-use mimic_shm_types::{BackendCode, FaultCode, Joints};
+use mimic_shm_types::{BackendCode, FaultCode, Joints, LinkSample};
 use mimic_sim::{SimArm, SimConfig, SimFault};
 
 /// What a backend measured at the start of a cycle.
@@ -70,6 +70,14 @@ pub trait Backend {
     fn clear_fault(&mut self) -> Result<(), BackendFault>;
     /// Shuts the backend down (the arm is at rest by then).
     fn stop(&mut self);
+    /// The link to the arm, for the state stream: counters, link state and
+    /// the arm's status bits. Called once per cycle after [`Backend::write`],
+    /// so it must be as cheap as the cycle methods (a copy of plain fields).
+    /// `None` for a backend without a link (the sim), which publishes
+    /// [`LinkSample::NONE`].
+    fn link(&self) -> Option<LinkSample> {
+        None
+    }
 }
 
 /// The simulated RX90 as a backend: the servo model advances one period per

@@ -17,6 +17,12 @@ pub enum ClockKind {
     /// Lock-step simulated time: one period per cycle, as fast as the machine
     /// allows while a motion runs, paced at the nominal rate while idle.
     Virtual,
+    /// The arm is the clock (`backend = "udp"` only): each cycle starts when
+    /// the arm's next state packet arrives; a state that does not come within
+    /// half a period of its expected time counts as lost and the cycle runs
+    /// with the last state (`clock::ArmClock`). The arm's period must equal
+    /// `1 / rate_hz`: the handshake refuses a mismatch.
+    Arm,
 }
 
 /// Which backend the setpoints go to.
@@ -92,7 +98,7 @@ impl Default for MotionLimits {
     }
 }
 
-/// Real-time tuning of the `realtime` clock. Each is tried at start; where the
+/// Real-time tuning of the `realtime` and `arm` clocks. Each is tried at start; where the
 /// system does not permit it the daemon logs one clear line and carries on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -103,7 +109,8 @@ pub struct RealtimeConfig {
     pub cpu: Option<usize>,
     /// Lock all memory (mlockall) so that no page fault hits the loop.
     pub lock_memory: bool,
-    /// Sleep until this many microseconds before the deadline, then spin.
+    /// Sleep until this many microseconds before the deadline, then spin
+    /// (arm clock: before the state is expected, and as long after it).
     pub spin_us: Option<u64>,
 }
 
@@ -132,7 +139,8 @@ pub struct DaemonConfig {
     pub settle_timeout_s: f64,
     /// Most commands taken from shared memory in one cycle.
     pub max_commands_per_cycle: usize,
-    /// Consecutive missed deadlines that fault the daemon (realtime clock).
+    /// Consecutive missed deadlines that fault the daemon (realtime and arm
+    /// clocks).
     pub max_consecutive_misses: u32,
     /// Real-time tuning.
     pub realtime: RealtimeConfig,
@@ -394,13 +402,19 @@ impl DaemonConfig {
                 }
                 Some(_) => {}
             }
-            if self.clock != ClockKind::Realtime {
+            if self.clock == ClockKind::Virtual {
                 return Err(invalid(
                     "clock",
-                    format!("{:?}", self.clock),
-                    "realtime with backend = udp (the arm streams on wall-clock time)",
+                    "virtual".to_owned(),
+                    "realtime or arm with backend = udp (the arm streams on wall-clock time)",
                 ));
             }
+        } else if self.clock == ClockKind::Arm {
+            return Err(invalid(
+                "clock",
+                "arm".to_owned(),
+                "realtime or virtual unless backend = udp (only a streaming arm can be the clock)",
+            ));
         }
         Ok(())
     }
@@ -484,6 +498,16 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("clock"), "{e}");
+        let c = DaemonConfig::from_toml(
+            "backend = \"udp\"\nclock = \"arm\"\nrate_hz = 250.0\n[udp]\nrobot = \"arm:30200\"",
+        )
+        .unwrap();
+        assert_eq!(c.clock, ClockKind::Arm);
+        assert_eq!(DaemonConfig::from_toml(&c.to_toml()).unwrap(), c);
+        let e = DaemonConfig::from_toml("clock = \"arm\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("clock") && e.contains("backend = udp"), "{e}");
         let e = DaemonConfig::from_toml("[udp]\nrobot = \"arm\"\nmax_lost_states = 0")
             .unwrap_err()
             .to_string();

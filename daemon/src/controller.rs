@@ -16,7 +16,7 @@
 
 use mimic_shm_types::{
     AbortReason, Command, CommandReply, CommandRequest, FaultCode, GoalEvent, GoalEventKind,
-    GoalSpace, Header, Joints, LimitSet, MAX_WAYPOINTS, Mode, NUM_JOINTS, RejectReason,
+    GoalSpace, Header, Joints, LimitSet, LinkSample, MAX_WAYPOINTS, Mode, NUM_JOINTS, RejectReason,
     StateSample, ValidGoal, goal::Rejection,
 };
 use mimic_sim::{EePlane, JointLimits, Kinematics};
@@ -144,6 +144,7 @@ impl<B: Backend> Controller<B> {
         let mut sample = StateSample::zeroed();
         sample.period_s = dt;
         sample.backend = backend.kind().code();
+        sample.link = backend.link().unwrap_or(LinkSample::NONE);
         sample.limits = limits;
         Controller {
             backend,
@@ -704,5 +705,6 @@ impl<B: Backend> Controller<B> {
         s.setpoint_acc = g.acceleration;
         s.ee = self.kinematics.forward(&self.measured.joints).translation;
         s.deadline_misses = self.deadline_misses;
+        s.link = self.backend.link().unwrap_or(LinkSample::NONE);
     }
 }

@@ -4,7 +4,8 @@
 //! cycle: read the backend → take at most `max_commands_per_cycle` requests
 //! from the [`Bridge`] (copies, made by the IPC thread, of what clients wrote
 //! to `<prefix>/command`) → run the controller → hand the state sample and any
-//! goal events to the bridge → wait for the next deadline. It never touches
+//! goal events to the bridge → wait for the next deadline (or, with the arm
+//! clock, for the arm's next state: [`crate::clock::ArmClock`]). It never touches
 //! iceoryx2 (which allocates per sample and makes a system call per
 //! notification) and never blocks on another thread.
 //!
@@ -30,7 +31,9 @@ use mimic_shm_types::{
 
 use crate::backend::{Backend, BackendStartError, SimBackend};
 use crate::bridge::{Bridge, IN_FLIGHT_CAPACITY, Shutter};
-use crate::clock::{Clock, RealtimeClock, VirtualClock};
+use crate::clock::{
+    ArmClock, Clock, RealtimeClock, StateArrival, StateStream, StateWindow, VirtualClock,
+};
 use crate::config::{BackendKind, ClockKind, DaemonConfig};
 use crate::controller::Controller;
 use crate::intake::Intake;
@@ -77,7 +80,16 @@ pub enum RuntimeError {
     /// A thread could not be started or ended abnormally.
     #[error("the {0} thread could not be started or died")]
     Thread(&'static str),
+    /// `clock = "arm"` with a backend that does not stream the arm's state.
+    #[error(
+        "clock = arm needs a backend whose arm streams its state (backend = udp); this one cannot pace the loop"
+    )]
+    ArmClockWithoutStream,
 }
+
+/// How the loop waits for the arm's next state (the arm clock), if the
+/// backend can.
+type ArmWait<B> = Option<fn(&mut B, StateWindow) -> StateArrival>;
 
 /// A record the loop hands to the log writer. `Copy`, no strings.
 #[derive(Debug, Clone, Copy)]
@@ -241,7 +253,7 @@ pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, Runtim
         BackendKind::Sim => run_with_backend(config, SimBackend::new(config.sim), stop),
         BackendKind::Udp => {
             let settings = crate::udp_backend::UdpSettings::from_config(config);
-            run_with_backend(config, crate::udp_backend::UdpBackend::new(settings), stop)
+            run_with_stream(config, crate::udp_backend::UdpBackend::new(settings), stop)
         }
     }
 }
@@ -250,7 +262,7 @@ pub fn run(config: &DaemonConfig, stop: &AtomicBool) -> Result<RunReport, Runtim
 fn journal_policy(config: &DaemonConfig) -> JournalPolicy {
     match config.clock {
         ClockKind::Virtual => JournalPolicy::VIRTUAL,
-        ClockKind::Realtime => JournalPolicy::REALTIME,
+        ClockKind::Realtime | ClockKind::Arm => JournalPolicy::REALTIME,
     }
 }
 
@@ -353,11 +365,39 @@ fn ipc_thread(config: &DaemonConfig, bridge: &Bridge, ready: Sender<Result<(), I
     }
 }
 
-/// [`run`] over a given backend.
+/// [`run`] over a given backend. `clock = "arm"` is refused
+/// ([`RuntimeError::ArmClockWithoutStream`]): use [`run_with_stream`].
 pub fn run_with_backend<B: Backend>(
+    config: &DaemonConfig,
+    backend: B,
+    stop: &AtomicBool,
+) -> Result<RunReport, RuntimeError> {
+    if config.clock == ClockKind::Arm {
+        return Err(RuntimeError::ArmClockWithoutStream);
+    }
+    run_paced(config, backend, stop, None)
+}
+
+/// [`run`] over a backend whose arm streams its state: every clock,
+/// including `clock = "arm"`.
+pub fn run_with_stream<B: Backend + StateStream>(
+    config: &DaemonConfig,
+    backend: B,
+    stop: &AtomicBool,
+) -> Result<RunReport, RuntimeError> {
+    run_paced(
+        config,
+        backend,
+        stop,
+        Some(<B as StateStream>::wait_for_state),
+    )
+}
+
+fn run_paced<B: Backend>(
     config: &DaemonConfig,
     mut backend: B,
     stop: &AtomicBool,
+    arm_wait: ArmWait<B>,
 ) -> Result<RunReport, RuntimeError> {
     let bridge = Arc::new(Bridge::default());
     let (ready_tx, ready_rx) = channel();
@@ -412,7 +452,17 @@ pub fn run_with_backend<B: Backend>(
     };
     let result: Result<RunReport, RuntimeError> = backend
         .start()
-        .map(|initial| run_loop(config, backend, initial, &bridge, stop, camera.is_some()))
+        .map(|initial| {
+            run_loop(
+                config,
+                backend,
+                initial,
+                &bridge,
+                stop,
+                camera.is_some(),
+                arm_wait,
+            )
+        })
         .map_err(RuntimeError::from);
     bridge.finish();
     ipc.join().map_err(|_| RuntimeError::Thread("IPC"))?;
@@ -455,6 +505,7 @@ fn run_loop<B: Backend>(
     bridge: &Bridge,
     stop: &AtomicBool,
     camera: bool,
+    arm_wait: ArmWait<B>,
 ) -> RunReport {
     let backend_name = backend.name();
     let mut controller = Controller::new(config, backend, initial);
@@ -466,6 +517,11 @@ fn run_loop<B: Backend>(
             Clock::Realtime(RealtimeClock::new(period, spin))
         }
         ClockKind::Virtual => Clock::Virtual(VirtualClock::new(period)),
+        ClockKind::Arm => {
+            apply_realtime(config);
+            let spin = Duration::from_micros(config.realtime.spin_us.unwrap_or(DEFAULT_SPIN_US));
+            Clock::Arm(ArmClock::new(period, spin))
+        }
     };
     let (tx, rx) = sync_channel::<LoopLog>(LOG_CAPACITY);
     let writer = std::thread::Builder::new()
@@ -575,7 +631,14 @@ fn run_loop<B: Backend>(
             report.cycles = sample.cycle + 1;
             break;
         }
-        let tick = clock.wait(controller.is_busy() || taken > 0);
+        let busy = controller.is_busy() || taken > 0;
+        let tick = match (&mut clock, arm_wait) {
+            (Clock::Arm(arm), Some(wait)) => {
+                let backend = controller.backend_mut();
+                arm.wait(|window| wait(backend, window))
+            }
+            (clock, _) => clock.wait(busy),
+        };
         controller.note_deadline(tick.missed);
         report.max_lateness_ns = report.max_lateness_ns.max(tick.lateness_ns);
     }

@@ -3,10 +3,14 @@
 //!
 //! The arm is the one that streams: after [`Hello`] / [`Welcome`] it sends an
 //! [`ArmState`] every period on its own clock and expects, for each, a
-//! [`Setpoint`] that echoes the state's sequence (like KUKA RSI's IPOC). The
-//! daemon keeps its own clock: [`Backend::read`] takes the newest valid state
-//! that arrived since the last cycle, [`Backend::write`] answers it with this
-//! cycle's setpoint.
+//! [`Setpoint`] that echoes the state's sequence (like KUKA RSI's IPOC).
+//! [`Backend::read`] takes the newest valid state that arrived since the last
+//! cycle, [`Backend::write`] answers it with this cycle's setpoint. The loop
+//! is paced either by the daemon's own clock (`clock = "realtime"`: the state
+//! waits in the socket until the next deadline) or by the arm
+//! (`clock = "arm"`: [`StateStream::wait_for_state`] blocks on the socket
+//! until the next fresh state, so the cycle starts when it arrives; see
+//! [`crate::clock::ArmClock`]).
 //!
 //! # The one I/O of the control loop
 //!
@@ -17,7 +21,8 @@
 //! what a cycle can afford:
 //!
 //! - **non-blocking**: the socket is in non-blocking mode; `read` drains what
-//!   has arrived and returns, it never waits for the arm;
+//!   has arrived and returns, it never waits for the arm (only the arm clock's
+//!   wait, between cycles, blocks on it, bounded by its timeout);
 //! - **bounded**: at most [`MAX_DRAIN`] datagrams per cycle (the rest wait for
 //!   the next cycle), one datagram sent per cycle;
 //! - **allocation-free and lock-free**: fixed stack buffers, `Copy` packets,
@@ -49,9 +54,10 @@ use mimic_shm_types::udp::{
     MAX_PACKET, Packet, STATUS_ESTOP, STATUS_PROTECTIVE_STOP, STATUS_SETPOINT_REJECTED,
     STATUS_WATCHDOG, SequenceFilter, Setpoint, Verdict, Welcome,
 };
-use mimic_shm_types::{BackendCode, FaultCode, Joints};
+use mimic_shm_types::{BackendCode, FaultCode, Joints, LinkSample, LinkState};
 
 use crate::backend::{Backend, BackendFault, BackendStartError, Measured};
+use crate::clock::{StateArrival, StateStream, StateWindow};
 use crate::config::DaemonConfig;
 
 /// Most datagrams taken from the socket in one cycle.
@@ -161,6 +167,9 @@ pub struct UdpBackend {
     recv_errors: u64,
     /// Largest number of states drained in one cycle.
     max_drained: usize,
+    /// A fresh state was taken in outside `read` (by the arm clock's wait or
+    /// the handshake) and not yet counted by `read`.
+    pending_fresh: bool,
 }
 
 impl core::fmt::Debug for UdpBackend {
@@ -225,6 +234,7 @@ impl UdpBackend {
             send_errors: 0,
             recv_errors: 0,
             max_drained: 0,
+            pending_fresh: false,
         }
     }
 
@@ -395,7 +405,8 @@ impl UdpBackend {
     /// the link is lost or the arm stopped.
     fn poll_link(&mut self) {
         let was_open = self.session_open;
-        let fresh = self.drain();
+        // Not `||`: the socket is drained in any case.
+        let fresh = self.drain() | core::mem::take(&mut self.pending_fresh);
         if was_open && !self.session_open {
             // The arm said Bye.
             self.latch(link_lost());
@@ -460,6 +471,8 @@ impl UdpBackend {
                     if welcomed && self.on_packet(packet) {
                         self.link_up = true;
                         self.consecutive_late = 0;
+                        // The first cycle answers this state.
+                        self.pending_fresh = true;
                         return Ok(());
                     }
                     if !welcomed {
@@ -601,6 +614,80 @@ impl UdpBackend {
     }
 }
 
+/// Blocks until `fd` is readable or `until`; false on timeout or error.
+fn wait_readable(fd: std::os::fd::RawFd, until: Instant) -> bool {
+    let left = until.saturating_duration_since(Instant::now());
+    let timeout = libc::timespec {
+        tv_sec: libc::time_t::try_from(left.as_secs()).unwrap_or(libc::time_t::MAX),
+        tv_nsec: left.subsec_nanos() as libc::c_long,
+    };
+    let mut pfd = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one valid pollfd and a valid timespec, both on this stack
+    // frame; no signal mask is passed.
+    let rc = unsafe { libc::ppoll(&mut pfd, 1, &timeout, core::ptr::null()) };
+    rc > 0
+}
+
+impl StateStream for UdpBackend {
+    /// Takes datagrams in (as `read` does: untrusted ones are dropped and
+    /// counted) until one is a fresh state of the session, or the deadline.
+    /// Sleeps in `ppoll` on the socket, polls it without sleeping inside the
+    /// window's spin interval. An arm `Bye` taken in here faults as in `read`.
+    fn wait_for_state(&mut self, window: StateWindow) -> StateArrival {
+        use std::os::fd::AsRawFd;
+        let Some(fd) = self.socket.as_ref().map(AsRawFd::as_raw_fd) else {
+            let left = window.deadline.saturating_duration_since(Instant::now());
+            std::thread::sleep(left);
+            return StateArrival::TimedOut;
+        };
+        let was_open = self.session_open;
+        let mut buf = [0u8; RECV_LEN];
+        let mut waited = false;
+        let arrival = loop {
+            match self.receive(&mut buf) {
+                Incoming::Packet(packet) => {
+                    if self.on_packet(packet) {
+                        self.pending_fresh = true;
+                        break if waited {
+                            StateArrival::Arrived
+                        } else {
+                            StateArrival::Queued
+                        };
+                    }
+                    continue;
+                }
+                Incoming::Dropped => continue,
+                Incoming::Empty => {}
+            }
+            waited = true;
+            let now = Instant::now();
+            if now >= window.deadline {
+                break StateArrival::TimedOut;
+            }
+            if now >= window.spin_from && now < window.spin_until {
+                std::hint::spin_loop();
+            } else {
+                let until = if now < window.spin_from {
+                    window.spin_from
+                } else {
+                    window.deadline
+                };
+                // Readable or not, the loop looks again.
+                let _ = wait_readable(fd, until);
+            }
+        };
+        if was_open && !self.session_open {
+            // The arm said Bye.
+            self.latch(link_lost());
+        }
+        arrival
+    }
+}
+
 impl Backend for UdpBackend {
     fn kind(&self) -> BackendCode {
         BackendCode::Udp
@@ -709,5 +796,23 @@ impl Backend for UdpBackend {
             self.session_open = false;
         }
         self.log_stats();
+    }
+
+    fn link(&self) -> Option<LinkSample> {
+        let state = if self.link_up && self.session_open {
+            LinkState::Up
+        } else {
+            LinkState::Down
+        };
+        Some(LinkSample {
+            send_errors: self.send_errors,
+            state: state.code(),
+            session: self.session,
+            arm_status: self.arm_status,
+            arm_fault: self.arm_fault,
+            arm_missed_replies: self.arm_missed,
+            echo_lag: self.echo_lag,
+            ..LinkSample::from_stats(&self.stats)
+        })
     }
 }

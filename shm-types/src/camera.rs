@@ -43,7 +43,7 @@ wire_enum! {
 
 /// The header of one camera frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::FrameHeader.v2")]
+#[type_name("mimic::FrameHeader.v3")]
 #[repr(C)]
 pub struct FrameHeader {
     /// Magic and version.

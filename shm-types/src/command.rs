@@ -158,7 +158,7 @@ impl RejectReason {
 
 /// A request on `<prefix>/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::CommandRequest.v2")]
+#[type_name("mimic::CommandRequest.v3")]
 #[repr(C)]
 pub struct CommandRequest {
     /// Magic and version.
@@ -368,7 +368,7 @@ wire_enum! {
 
 /// The daemon's reply to a [`CommandRequest`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
-#[type_name("mimic::CommandReply.v2")]
+#[type_name("mimic::CommandReply.v3")]
 #[repr(C)]
 pub struct CommandReply {
     /// Magic and version.

@@ -37,7 +37,7 @@ wire_enum! {
 
 /// One goal event.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::GoalEvent.v2")]
+#[type_name("mimic::GoalEvent.v3")]
 #[repr(C)]
 pub struct GoalEvent {
     /// Magic and version.

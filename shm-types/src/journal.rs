@@ -15,7 +15,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// One command as the control loop handled it.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::CommandRecord.v2")]
+#[type_name("mimic::CommandRecord.v3")]
 #[repr(C)]
 pub struct CommandRecord {
     /// Magic and version.
@@ -34,7 +34,7 @@ pub const MAX_CONFIG_TEXT: usize = 16 * 1024;
 
 /// The daemon's effective configuration as TOML text.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::ConfigSample.v2")]
+#[type_name("mimic::ConfigSample.v3")]
 #[repr(C)]
 pub struct ConfigSample {
     /// Magic and version.

@@ -45,12 +45,17 @@ pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
 pub use journal::{CommandRecord, ConfigSample};
 pub use scene::{MAX_OBSTACLES, Obstacle, SceneSample};
-pub use state::{BackendCode, FaultCode, LimitSet, Mode, StateSample};
+pub use state::{BackendCode, FaultCode, LimitSet, LinkSample, LinkState, Mode, StateSample};
 
 /// Magic number at the start of every payload: ASCII `MIMC`, little-endian.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"MIMC");
-/// Version of the wire contract. Bumped on any change of layout or meaning.
-pub const VERSION: u32 = 2;
+/// Version of the wire contract. Bumped on any change of layout or meaning;
+/// every payload's `#[type_name]` carries it (`mimic::StateSample.v3`), so
+/// that a client of another version cannot even open the services.
+///
+/// Version 3 added [`StateSample::link`] ([`LinkSample`]: the backend's link
+/// to the arm and the arm's status bits), 664 bytes instead of 576.
+pub const VERSION: u32 = 3;
 /// Number of joints of the arm.
 pub const NUM_JOINTS: usize = 6;
 /// Largest number of waypoints in one goal (and of samples a DCT goal decodes to).

@@ -67,7 +67,7 @@ impl Obstacle {
 /// The scene as the daemon holds it; published on `<prefix>/scene` whenever it
 /// changes (the service keeps the latest for subscribers that join later).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("mimic::SceneSample.v2")]
+#[type_name("mimic::SceneSample.v3")]
 #[repr(C)]
 pub struct SceneSample {
     /// Magic and version.

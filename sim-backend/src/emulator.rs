@@ -332,8 +332,11 @@ impl Emulator {
             missed_replies: session.consecutive_missed,
             last_echo: session.last_echo,
         };
-        self.send(session.peer, &Packet::State(state));
+        // The snapshot is published before the state goes out, so that a
+        // peer that has seen a state never reads older stats.
         self.stats.states_sent += 1;
+        self.publish();
+        self.send(session.peer, &Packet::State(state));
 
         session.next_deadline += self.period;
         if now > session.next_deadline {

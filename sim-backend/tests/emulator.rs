@@ -284,7 +284,14 @@ fn silence_trips_the_watchdog_after_max_missed_states() {
     // cycles late, then 20 states went unanswered.
     let silent = tripped.sequence.wrapping_sub(last.sequence);
     assert!((21..=28).contains(&silent), "{silent}");
-    let stats = emulator.stats();
+    // The emulator publishes its stats snapshot after it has sent the state
+    // that shows the stop: give it a moment to catch up.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(2);
+    let mut stats = emulator.stats();
+    while stats.protective_stops == 0 && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        stats = emulator.stats();
+    }
     assert_eq!(stats.protective_stops, 1);
     assert!(stats.missed_replies >= 20);
 

@@ -62,7 +62,38 @@ impl Daemon {
         Daemon::start_with(&unique_prefix(name), Some(config))
     }
 
+    /// Starts `mimicd` on a new unique prefix made from `name` with `flags`
+    /// in place of the default `--backend sim --clock virtual --log-level
+    /// warn` (e.g. `--backend udp --robot ADDR:PORT --clock realtime`), and
+    /// `config` (TOML text, as in [`Daemon::start_configured`]) if given.
+    pub fn start_with_flags(
+        name: &str,
+        flags: &[String],
+        config: Option<&str>,
+    ) -> Result<Daemon, HarnessError> {
+        Daemon::start_full(&unique_prefix(name), flags, config)
+    }
+
     fn start_with(prefix: &str, config: Option<&str>) -> Result<Daemon, HarnessError> {
+        let flags: Vec<String> = [
+            "--backend",
+            "sim",
+            "--clock",
+            "virtual",
+            "--log-level",
+            "warn",
+        ]
+        .into_iter()
+        .map(str::to_owned)
+        .collect();
+        Daemon::start_full(prefix, &flags, config)
+    }
+
+    fn start_full(
+        prefix: &str,
+        flags: &[String],
+        config: Option<&str>,
+    ) -> Result<Daemon, HarnessError> {
         let binary = mimicd_binary()?;
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let log = std::env::temp_dir().join(format!("mimic-tests-{prefix}.{n}.log"));
@@ -82,8 +113,8 @@ impl Daemon {
             .try_clone()
             .map_err(io(format!("opening {}", log.display())))?;
         let child = Command::new(&binary)
-            .args(["--backend", "sim", "--clock", "virtual", "--prefix", prefix])
-            .args(["--log-level", "warn"])
+            .args(flags)
+            .args(["--prefix", prefix])
             .args(&config_args)
             .stdin(Stdio::null())
             .stdout(stdout)

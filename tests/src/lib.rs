@@ -10,6 +10,9 @@
 //!   samples carry, including finite differences of consecutive setpoints.
 //! - [`send_ok`], [`run_goal`], [`wait_state`] and [`state_at_or_after`] are
 //!   the waits every test needs, each with a timeout.
+//! - [`Proxy`] is a fault-injecting UDP proxy between `mimicd --backend udp`
+//!   and an arm: seeded drops, delays, duplicates, reorders, replays and
+//!   corruption, and link cuts.
 //! - [`ChildProcess`] re-executes the current test binary in a "child mode"
 //!   (one `#[test]` function that does nothing unless an environment variable
 //!   is set) and waits for it to print a `READY` line.
@@ -45,12 +48,14 @@ mod audit;
 mod binary;
 mod child;
 mod daemon;
+pub mod proxy;
 mod wait;
 
 pub use audit::{LimitAudit, POSITION_TOLERANCE, RELATIVE_TOLERANCE};
 pub use binary::{learner_binary, mimic_binary, mimicd_binary};
 pub use child::ChildProcess;
 pub use daemon::{Daemon, unique_prefix};
+pub use proxy::{FaultSchedule, Jitter, LinkFaults, Proxy, ProxyConfig, ProxyStats};
 pub use wait::{
     GoalRun, is_mode, max_setpoint_speed, plane_distance, run_goal, send_ok, setpoint_at_rest,
     state_at_or_after, wait_state,

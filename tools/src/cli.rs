@@ -44,7 +44,7 @@ impl Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Print the daemon's current state (mode, joints, end effector, fault, limits).
+    /// Print the daemon's current state (mode, backend, link, joints, end effector, fault, limits).
     ///
     /// --json prints one object: mode ("idle", "moving", "stopping",
     /// "estopped", "faulted"), cycle, time_s, period_s, goal_id (null before
@@ -52,7 +52,12 @@ pub enum Command {
     /// rad/s), ee [x, y, z] (metres), fault (null or a name such as
     /// "following_error"), fault_joint (null or 0-based index),
     /// deadline_misses, compute_ns, limits {pos_min, pos_max, vel, acc, jerk},
-    /// backend, prefix.
+    /// backend ("sim", "udp"), prefix, and link: null for the sim; for the
+    /// udp backend {state ("up", "down"), session, received, lost, lost_pct,
+    /// late, late_pct (percent of cycles), rejected (corrupt + duplicated +
+    /// out_of_order + refused, each also given), send_errors, echo_lag,
+    /// arm_status (names of the arm's status bits), arm_status_bits,
+    /// arm_fault (null or a name such as "watchdog"), arm_missed_replies}.
     #[command(after_help = EXIT_CODES)]
     Status(StatusArgs),
     /// Print one line per control cycle from the state stream
@@ -67,7 +72,9 @@ pub enum Command {
     ///   JSON:  {"gap": {"after_cycle": A, "missed": K}}
     ///
     /// JSON sample lines hold cycle, time_s, mode, goal_id, joints and
-    /// setpoint (radians), ee [x, y, z] (metres) and fault. Gap lines do not
+    /// setpoint (radians), ee [x, y, z] (metres), fault and link (null for
+    /// the sim; for udp {state, received, lost, late, rejected, arm_status,
+    /// arm_fault}, which text lines end with too). Gap lines do not
     /// count towards --count. Ends after --count samples, on Ctrl-C (SIGINT)
     /// or when stdout is closed (e.g. `| head`), with exit 0; exit 1 if the
     /// daemon goes away.

@@ -4,7 +4,7 @@
 //! `RejectReason::name`, `AbortReason::name`); angles are radians, lengths
 //! metres, times seconds; joint indices are 0-based, as on the wire.
 
-use mimic_shm_types::{FaultCode, GoalEvent, Joints, SceneSample, StateSample};
+use mimic_shm_types::{FaultCode, GoalEvent, Joints, LinkState, SceneSample, StateSample};
 use mimic_tools::recording::{MarkerRecord, RecorderCounters, Recording, WriteSummary};
 use serde_json::{Value, json};
 
@@ -38,6 +38,67 @@ pub fn fault_joint(s: &StateSample) -> Option<u32> {
     (s.fault_joint != u32::MAX).then_some(s.fault_joint)
 }
 
+/// `part` as a percentage of the cycles run so far (`cycle + 1`).
+pub fn percent_of_cycles(part: u64, s: &StateSample) -> f64 {
+    100.0 * part as f64 / s.cycle.saturating_add(1) as f64
+}
+
+/// The link state's wire name, or `unknown(<code>)`.
+pub fn link_state_name(s: &StateSample) -> String {
+    match s.link.state() {
+        Some(l) => l.name().to_owned(),
+        None => format!("unknown({})", s.link.state),
+    }
+}
+
+/// The names of the arm's status bits, unknown bits as `unknown(0x..)`.
+pub fn arm_status_names(s: &StateSample) -> Vec<String> {
+    let mut names: Vec<String> = s.link.arm_status_names().map(str::to_owned).collect();
+    let unknown = s.link.unknown_arm_status();
+    if unknown != 0 {
+        names.push(format!("unknown(0x{unknown:x})"));
+    }
+    names
+}
+
+/// The arm's fault name, `None` when there is none.
+pub fn arm_fault_name(s: &StateSample) -> Option<String> {
+    match s.link.arm_fault() {
+        Some(mimic_shm_types::udp::ArmFault::None) => None,
+        Some(f) => Some(f.name().to_owned()),
+        None => Some(format!("unknown({})", s.link.arm_fault)),
+    }
+}
+
+/// The `link` object of `status --json`; `null` for a backend without a
+/// link (the sim).
+pub fn link(s: &StateSample) -> Value {
+    let l = &s.link;
+    if l.state() == Some(LinkState::None) {
+        return Value::Null;
+    }
+    json!({
+        "state": link_state_name(s),
+        "session": l.session,
+        "received": l.received,
+        "lost": l.lost,
+        "lost_pct": percent_of_cycles(l.lost, s),
+        "late": l.late,
+        "late_pct": percent_of_cycles(l.late, s),
+        "rejected": l.rejected(),
+        "corrupt": l.corrupt,
+        "duplicated": l.duplicated,
+        "out_of_order": l.out_of_order,
+        "refused": l.refused,
+        "send_errors": l.send_errors,
+        "echo_lag": l.echo_lag,
+        "arm_status": arm_status_names(s),
+        "arm_status_bits": l.arm_status,
+        "arm_fault": arm_fault_name(s),
+        "arm_missed_replies": l.arm_missed_replies,
+    })
+}
+
 /// `goal_id`, `None` for 0 (no goal yet).
 fn goal_id(id: u64) -> Option<u64> {
     (id != 0).then_some(id)
@@ -63,6 +124,7 @@ pub fn status(prefix: &str, s: &StateSample) -> Value {
         "fault_joint": fault_joint(s),
         "deadline_misses": s.deadline_misses,
         "compute_ns": s.compute_ns,
+        "link": link(s),
         "limits": {
             "pos_min": l.pos_min,
             "pos_max": l.pos_max,
@@ -84,6 +146,25 @@ pub fn watch_sample(s: &StateSample) -> Value {
         "setpoint": s.setpoint,
         "ee": s.ee,
         "fault": fault_name(s),
+        "link": watch_link(s),
+    })
+}
+
+/// The `link` of a `watch --json` line: state and counters, `null` for a
+/// backend without a link (the sim).
+fn watch_link(s: &StateSample) -> Value {
+    let l = &s.link;
+    if l.state() == Some(LinkState::None) {
+        return Value::Null;
+    }
+    json!({
+        "state": link_state_name(s),
+        "received": l.received,
+        "lost": l.lost,
+        "late": l.late,
+        "rejected": l.rejected(),
+        "arm_status": arm_status_names(s),
+        "arm_fault": arm_fault_name(s),
     })
 }
 
@@ -326,13 +407,54 @@ mod tests {
             "period_s",
             "compute_ns",
             "backend",
+            "link",
         ] {
             assert!(v.get(key).is_some(), "missing {key}");
         }
+        assert_eq!(v["link"], Value::Null, "the sim has no link");
         assert_eq!(v["mode"], "faulted");
         assert_eq!(v["fault"], "following_error");
         assert_eq!(v["fault_joint"], 2);
         assert_eq!(v["limits"]["jerk"].as_array().unwrap().len(), 6);
+    }
+
+    #[test]
+    fn a_udp_link_shows_its_counters_and_the_arms_status_by_name() {
+        use mimic_shm_types::udp::{ArmFault, STATUS_ENABLED, STATUS_PROTECTIVE_STOP};
+        use mimic_shm_types::{BackendCode, LinkSample};
+        let mut s = StateSample::zeroed();
+        s.backend = BackendCode::Udp.code();
+        s.cycle = 999;
+        s.link = LinkSample {
+            received: 990,
+            lost: 10,
+            late: 5,
+            corrupt: 1,
+            duplicated: 2,
+            out_of_order: 3,
+            refused: 4,
+            state: LinkState::Down.code(),
+            session: 77,
+            arm_status: STATUS_ENABLED | STATUS_PROTECTIVE_STOP | 0x40,
+            arm_fault: ArmFault::Watchdog.code(),
+            ..LinkSample::NONE
+        };
+        let v = status("p", &s);
+        let l = &v["link"];
+        assert_eq!(l["state"], "down");
+        assert_eq!(l["received"], 990);
+        assert_eq!(l["lost"], 10);
+        assert_eq!(l["late"], 5);
+        assert_eq!(l["rejected"], 10);
+        assert_eq!(l["refused"], 4);
+        assert!((l["lost_pct"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+        assert!((l["late_pct"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+        assert_eq!(
+            l["arm_status"],
+            json!(["enabled", "protective_stop", "unknown(0x40)"])
+        );
+        assert_eq!(l["arm_fault"], "watchdog");
+        assert_eq!(l["session"], 77);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use mimic_daemon::client::ClientError;
-use mimic_shm_types::StateSample;
+use mimic_shm_types::{LinkState, StateSample};
 
 use crate::cli::WatchArgs;
 use crate::json;
@@ -102,21 +102,52 @@ pub fn run(prefix: &str, args: &WatchArgs) -> anyhow::Result<Exit> {
     Ok(Exit::Success)
 }
 
-/// One text line.
+/// One text line; with a link (udp), its state and counters at the end.
 fn text(s: &StateSample) -> String {
-    format!(
+    let mut line = format!(
         "cycle {:>9}  t {:>10.3} s  {:<8}  ee {} m  joints (deg){}",
         s.cycle,
         s.time_s,
         json::mode_name(s),
         point(&s.ee),
         degrees(&s.joints)
-    )
+    );
+    let l = &s.link;
+    if l.state() != Some(LinkState::None) {
+        line.push_str(&format!(
+            "  link {} lost {} late {} rejected {}",
+            json::link_state_name(s),
+            l.lost,
+            l.late,
+            l.rejected()
+        ));
+    }
+    line
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mimic_shm_types::LinkSample;
+
+    #[test]
+    fn a_link_is_shown_only_when_there_is_one() {
+        let mut s = StateSample::zeroed();
+        assert!(!text(&s).contains("link"), "{}", text(&s));
+        s.link = LinkSample {
+            lost: 3,
+            late: 4,
+            corrupt: 1,
+            refused: 1,
+            state: LinkState::Up.code(),
+            ..LinkSample::NONE
+        };
+        assert!(
+            text(&s).ends_with("  link up lost 3 late 4 rejected 2"),
+            "{}",
+            text(&s)
+        );
+    }
 
     #[test]
     fn gaps_are_found() {

@@ -66,18 +66,24 @@ struct Daemon {
 
 impl Daemon {
     fn start(tag: &str) -> Daemon {
+        Daemon::start_with(tag, &["--backend", "sim", "--clock", "virtual"])
+    }
+
+    /// A daemon driving the arm at `robot` over UDP, on its own clock.
+    fn start_udp(tag: &str, robot: &str) -> Daemon {
+        Daemon::start_with(
+            tag,
+            &["--backend", "udp", "--robot", robot, "--clock", "realtime"],
+        )
+    }
+
+    fn start_with(tag: &str, backend: &[&str]) -> Daemon {
         // This process connects too (to see when the daemon is up): keep iceoryx2 quiet.
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
         let prefix = unique_prefix(tag);
         let child = Command::new(mimicd_bin())
-            .args([
-                "--backend",
-                "sim",
-                "--clock",
-                "virtual",
-                "--log-level",
-                "error",
-            ])
+            .args(backend)
+            .args(["--log-level", "error"])
             .args(["--prefix", &prefix])
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -244,9 +250,88 @@ fn status_json_has_every_contract_key_with_its_type() {
     }
     assert!(floats(&s["limits"]["vel"], 6).iter().all(|v| *v > 0.0));
 
+    assert!(s["link"].is_null(), "the sim has no link: {}", s["link"]);
+
     let text = d.mimic(&["status"]);
     assert_eq!(text.code(), 0, "{}", text.stderr);
     assert!(text.stdout.contains("idle") && text.stdout.contains("joints (deg)"));
+    assert!(
+        text.stdout.contains("link             none (sim backend)"),
+        "{}",
+        text.stdout
+    );
+}
+
+#[test]
+fn status_shows_the_udp_backend_its_link_quality_and_the_arms_status() {
+    let emulator = mimic_sim::emulator::Emulator::spawn(
+        "127.0.0.1:0".parse().unwrap(),
+        mimic_sim::emulator::EmulatorConfig::default(),
+    )
+    .unwrap();
+    let d = Daemon::start_udp("udp-status", &emulator.local_addr().to_string());
+    let s = wait_status(&d, "states received", |s| {
+        s["link"]["received"].as_u64().is_some_and(|n| n > 0)
+    });
+    assert_eq!(s["backend"], "udp");
+    assert_eq!(s["mode"], "idle");
+    assert!(s["fault"].is_null());
+    let l = &s["link"];
+    assert_eq!(l["state"], "up");
+    assert_eq!(
+        l["session"].as_u64(),
+        Some(u64::from(emulator.stats().session))
+    );
+    for key in [
+        "lost",
+        "late",
+        "rejected",
+        "corrupt",
+        "duplicated",
+        "out_of_order",
+        "refused",
+        "send_errors",
+        "echo_lag",
+        "arm_status_bits",
+        "arm_missed_replies",
+    ] {
+        assert!(l[key].is_u64(), "{key}: {l}");
+    }
+    for key in ["lost_pct", "late_pct"] {
+        let pct = l[key].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&pct), "{key}: {l}");
+    }
+    assert_eq!(l["rejected"], 0, "{l}");
+    assert!(
+        l["arm_status"]
+            .as_array()
+            .unwrap()
+            .contains(&Value::from("enabled")),
+        "{l}"
+    );
+    assert!(l["arm_fault"].is_null(), "{l}");
+
+    let text = d.mimic(&["status"]);
+    assert_eq!(text.code(), 0, "{}", text.stderr);
+    for want in [
+        "(backend udp)",
+        "link             up (session ",
+        "    received       ",
+        "% of cycles)",
+        "    rejected       0 (corrupt 0, duplicated 0, out of order 0, refused 0)",
+        "  arm status       enabled",
+        "  arm fault        none",
+        "  fault            none",
+    ] {
+        assert!(
+            text.stdout.contains(want),
+            "missing {want:?} in\n{}",
+            text.stdout
+        );
+    }
+    eprintln!("{}", text.stdout);
+    drop(d);
+    emulator.stop();
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! mimicd [--config FILE] [--prefix P] [--backend sim|udp] [--robot HOST:PORT]
-//!        [--clock realtime|virtual] [--rate-hz HZ] [--print-config] [--log-level LEVEL]
+//!        [--clock realtime|virtual|arm] [--rate-hz HZ] [--print-config] [--log-level LEVEL]
 //! ```
 //! Flags override the file; the file overrides the defaults. SIGINT and
 //! SIGTERM stop the arm and exit 0.
@@ -35,7 +35,8 @@ struct Args {
     /// `--backend udp`, HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
     robot: Option<String>,
-    /// Clock that paces the loop.
+    /// Clock that paces the loop: `arm` (with `--backend udp`) starts each
+    /// cycle when the arm's state packet arrives.
     #[arg(long, value_enum)]
     clock: Option<ClockKind>,
     /// Control rate, Hz.

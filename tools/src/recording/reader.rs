@@ -390,7 +390,24 @@ mod tests {
         s.compute_ns = 1234;
         s.fault = FaultCode::None.code();
         s.fault_joint = if cycle.is_multiple_of(2) { u32::MAX } else { 4 };
-        s.backend = 1;
+        s.backend = 2;
+        // A udp link, every field distinct, counters beyond 2^53.
+        s.link = mimic_shm_types::LinkSample {
+            received: cycle,
+            lost: cycle / 100,
+            late: cycle / 50,
+            corrupt: 1,
+            duplicated: 2,
+            out_of_order: 3,
+            refused: 4,
+            send_errors: u64::MAX - cycle,
+            state: mimic_shm_types::LinkState::Up.code(),
+            session: 0xDEAD_BEEF,
+            arm_status: mimic_shm_types::udp::STATUS_ENABLED,
+            arm_fault: 0,
+            arm_missed_replies: 1,
+            echo_lag: 2,
+        };
         s
     }
 

@@ -14,8 +14,8 @@ use mimic_shm_types::goal::MotionGoal;
 use mimic_shm_types::scene::{MAX_OBSTACLES, Obstacle};
 use mimic_shm_types::{
     AbortReason, BackendCode, CommandKind, CommandRecord, CommandRequest, FaultCode, GoalEvent,
-    GoalEventKind, GoalForm, GoalSpace, Header, LimitSet, MAX_WAYPOINTS, Mode, NUM_JOINTS,
-    RejectReason, SceneSample, StateSample,
+    GoalEventKind, GoalForm, GoalSpace, Header, LimitSet, LinkSample, LinkState, MAX_WAYPOINTS,
+    Mode, NUM_JOINTS, RejectReason, SceneSample, StateSample,
 };
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
@@ -182,6 +182,75 @@ struct LimitsMsg {
     jerk: [Num; NUM_JOINTS],
 }
 
+/// [`LinkSample`] as a recording stores it. Read back with defaults, so that
+/// a recording of contract version 2 (without a link) still reads.
+#[derive(Serialize, Deserialize)]
+struct LinkMsg {
+    #[serde(skip_deserializing)]
+    state: Name,
+    state_code: u32,
+    session: u32,
+    received: u64,
+    lost: u64,
+    late: u64,
+    corrupt: u64,
+    duplicated: u64,
+    out_of_order: u64,
+    refused: u64,
+    send_errors: u64,
+    arm_status: u32,
+    arm_fault: u32,
+    arm_missed_replies: u32,
+    echo_lag: u32,
+}
+
+impl LinkMsg {
+    fn of(l: &LinkSample) -> Self {
+        LinkMsg {
+            state: named(LinkState::from_code(l.state).map(LinkState::name), l.state),
+            state_code: l.state,
+            session: l.session,
+            received: l.received,
+            lost: l.lost,
+            late: l.late,
+            corrupt: l.corrupt,
+            duplicated: l.duplicated,
+            out_of_order: l.out_of_order,
+            refused: l.refused,
+            send_errors: l.send_errors,
+            arm_status: l.arm_status,
+            arm_fault: l.arm_fault,
+            arm_missed_replies: l.arm_missed_replies,
+            echo_lag: l.echo_lag,
+        }
+    }
+
+    fn sample(&self) -> LinkSample {
+        LinkSample {
+            received: self.received,
+            lost: self.lost,
+            late: self.late,
+            corrupt: self.corrupt,
+            duplicated: self.duplicated,
+            out_of_order: self.out_of_order,
+            refused: self.refused,
+            send_errors: self.send_errors,
+            state: self.state_code,
+            session: self.session,
+            arm_status: self.arm_status,
+            arm_fault: self.arm_fault,
+            arm_missed_replies: self.arm_missed_replies,
+            echo_lag: self.echo_lag,
+        }
+    }
+}
+
+impl Default for LinkMsg {
+    fn default() -> Self {
+        LinkMsg::of(&LinkSample::NONE)
+    }
+}
+
 #[derive(Serialize, Deserialize)]
 struct StateMsg {
     cycle: u64,
@@ -206,6 +275,8 @@ struct StateMsg {
     #[serde(skip_deserializing)]
     backend: Name,
     backend_code: u32,
+    #[serde(default)]
+    link: LinkMsg,
     limits: LimitsMsg,
 }
 
@@ -234,6 +305,7 @@ pub(crate) fn encode_state(s: &StateSample, out: &mut Vec<u8>) -> serde_json::Re
             s.backend,
         ),
         backend_code: s.backend,
+        link: LinkMsg::of(&s.link),
         limits: LimitsMsg {
             pos_min: nums(&l.pos_min),
             pos_max: nums(&l.pos_max),
@@ -272,6 +344,7 @@ pub(crate) fn decode_state(data: &[u8]) -> serde_json::Result<StateSample> {
         compute_ns: m.compute_ns,
         fault_joint: m.fault_joint.unwrap_or(u32::MAX),
         backend: m.backend_code,
+        link: m.link.sample(),
     })
 }
 
@@ -798,6 +871,28 @@ pub fn schema_json(topic: &str) -> Option<Value> {
                 "compute_ns": integer("time the previous cycle's work took, nanoseconds"),
                 "backend": text("backend name"),
                 "backend_code": integer("backend code"),
+                "link": {
+                    "type": "object",
+                    "description": "the backend's link to the arm (mimic_shm_types::LinkSample); state 'none' and all zero for the sim",
+                    "properties": {
+                        "state": text("link state name: none (no link, the sim), up, down"),
+                        "state_code": integer("link state code (what is read back)"),
+                        "session": integer("session id in use, 0 before the first handshake"),
+                        "received": integer("states accepted from the arm since the daemon started"),
+                        "lost": integer("states lost: gaps between accepted sequences"),
+                        "late": integer("control cycles without a fresh state"),
+                        "corrupt": integer("datagrams the decoder refused"),
+                        "duplicated": integer("duplicates of the last accepted state"),
+                        "out_of_order": integer("states older than the last accepted one"),
+                        "refused": integer("well-formed packets refused: other address, session or kind"),
+                        "send_errors": integer("setpoints the socket failed to send"),
+                        "arm_status": integer("the arm's STATUS_* bits: 1 enabled, 2 protective_stop, 4 watchdog, 8 setpoint_rejected, 16 estop"),
+                        "arm_fault": integer("the arm's fault code (0 none, 1 watchdog, 2 setpoint_jump, 3 joint_limit, 4 following_error, 5 not_in_session)"),
+                        "arm_missed_replies": integer("states in a row the arm saw unanswered"),
+                        "echo_lag": integer("round trip in arm periods (sequence - last_echo)"),
+                    },
+                    "required": ["state", "state_code", "session", "received", "lost", "late", "corrupt", "duplicated", "out_of_order", "refused", "send_errors", "arm_status", "arm_fault", "arm_missed_replies", "echo_lag"],
+                },
                 "limits": {
                     "type": "object",
                     "description": "configured joint limits",
@@ -1016,6 +1111,59 @@ mod tests {
         assert_eq!(v["fault"], "none");
         assert_eq!(v["backend"], "unknown(77)");
         assert_eq!(v["fault_joint"], Value::Null);
+    }
+
+    #[test]
+    fn a_link_round_trips_and_its_state_is_named() {
+        use mimic_shm_types::udp::{ArmFault, STATUS_ENABLED, STATUS_PROTECTIVE_STOP};
+        let mut s = StateSample::zeroed();
+        s.backend = BackendCode::Udp.code();
+        s.cycle = 1234;
+        s.link = LinkSample {
+            received: u64::MAX,
+            lost: 2,
+            late: 3,
+            corrupt: 4,
+            duplicated: 5,
+            out_of_order: 6,
+            refused: 7,
+            send_errors: 8,
+            state: LinkState::Down.code(),
+            session: u32::MAX,
+            arm_status: STATUS_ENABLED | STATUS_PROTECTIVE_STOP,
+            arm_fault: ArmFault::Watchdog.code(),
+            arm_missed_replies: 11,
+            echo_lag: 12,
+        };
+        let mut out = Vec::new();
+        encode_state(&s, &mut out).unwrap();
+        let v: Value = serde_json::from_slice(&out).unwrap();
+        assert_eq!(v["link"]["state"], "down");
+        assert_eq!(v["link"]["state_code"], 2);
+        assert_eq!(v["link"]["received"], u64::MAX);
+        assert_eq!(decode_state(&out).unwrap(), s);
+        // Every key the schema requires is written.
+        let schema = schema_json(TOPIC_STATE).unwrap();
+        for key in schema["properties"]["link"]["required"].as_array().unwrap() {
+            let key = key.as_str().unwrap();
+            assert!(v["link"].get(key).is_some(), "missing link.{key}");
+        }
+        for key in schema["required"].as_array().unwrap() {
+            let key = key.as_str().unwrap();
+            assert!(v.get(key).is_some(), "missing {key}");
+        }
+    }
+
+    #[test]
+    fn a_state_without_a_link_reads_as_no_link() {
+        let mut out = Vec::new();
+        encode_state(&StateSample::zeroed(), &mut out).unwrap();
+        let mut v: Value = serde_json::from_slice(&out).unwrap();
+        assert_eq!(v["link"]["state"], "none");
+        // A recording of contract version 2 has no link object.
+        v.as_object_mut().unwrap().remove("link");
+        let old = serde_json::to_vec(&v).unwrap();
+        assert_eq!(decode_state(&old).unwrap().link, LinkSample::NONE);
     }
 
     #[test]
