@@ -12,7 +12,7 @@
 //!   (`STATUS_PROTECTIVE_STOP | STATUS_WATCHDOG`, fault `Watchdog`).
 //! - **Setpoint check**: a motion setpoint that moves any joint more than
 //!   `max_step_rad` from the last applied setpoint (the measured joints at
-//!   session start), or leaves the [`JointLimits`], is rejected → protective
+//!   session start), or leaves the [`JointLimits`](crate::JointLimits), is rejected → protective
 //!   stop (`STATUS_SETPOINT_REJECTED`, fault `SetpointJump` / `JointLimit`).
 //! - A drive trip of the servo model → protective stop, fault `FollowingError`.
 //! - In a protective stop the brakes hold (the servo is stepped towards its
