@@ -14,14 +14,15 @@
 //!   duplicates and replays both ways: each one is counted by its receiver
 //!   and none is acted on.
 //!
-//! `max_lost_states` (the daemon's limit of cycles in a row without a fresh
-//! state) is 50 in the lossy test, not the default 20: at 1 % loss a run of
-//! two or three late cycles is common and one of 20 is rare, but this
-//! machine is shared (2 CPUs, other tests and builds), and a scheduling stall
-//! of the emulator thread of 20 ms would fault the daemon for reasons that
-//! have nothing to do with the link. 50 ms keeps the daemon below the
-//! emulator's own watchdog in spirit (it still faults on a real outage, as
-//! the cut test shows with the default 20).
+//! In the lossy test both watchdogs allow 100 missed packets in a row (KUKA
+//! RSI's limit), not the default 20: the daemon's `max_lost_states` and the
+//! emulator's `max_missed`. At 1 % loss and 2 ms jitter a run of two or three
+//! late or unanswered cycles is common and one of 20 is rare, but the CI
+//! machine has 2 CPUs shared by the daemon, the emulator, the proxy and the
+//! test, and a 20 ms scheduling stall of any of them (seen on a clean CI run:
+//! the emulator's watchdog stopped the arm) would trip a watchdog for reasons
+//! that have nothing to do with the link. The cut test keeps the defaults and
+//! shows that a real outage still faults both sides.
 //!
 //! The tests run one at a time (a lock).
 
@@ -60,9 +61,14 @@ struct Rig {
 }
 
 impl Rig {
-    fn start(name: &str, faults: ProxyConfig, max_lost_states: u32) -> Rig {
-        let emulator =
-            Emulator::spawn("127.0.0.1:0".parse().unwrap(), EmulatorConfig::default()).unwrap();
+    /// `watchdog`: the emulator's missed replies in a row before its
+    /// protective stop (`None`: its default, 20).
+    fn start(name: &str, faults: ProxyConfig, max_lost_states: u32, watchdog: Option<u32>) -> Rig {
+        let mut arm = EmulatorConfig::default();
+        if let Some(n) = watchdog {
+            arm.max_missed = n;
+        }
+        let emulator = Emulator::spawn("127.0.0.1:0".parse().unwrap(), arm).unwrap();
         let proxy = Proxy::spawn(emulator.local_addr(), faults).unwrap();
         let flags: Vec<String> = [
             "--backend",
@@ -196,7 +202,12 @@ fn motion_completes_through_loss_and_jitter() {
         },
         ..LinkFaults::default()
     };
-    let mut rig = Rig::start("hil_lossy", ProxyConfig::symmetric(2024, lossy), 50);
+    let mut rig = Rig::start(
+        "hil_lossy",
+        ProxyConfig::symmetric(2024, lossy),
+        100,
+        Some(100),
+    );
     let mut client = rig.daemon.client().unwrap();
     let q0 = client.latest_state(REPLY_TIMEOUT).unwrap().joints;
     let mut q1 = q0;
@@ -307,7 +318,7 @@ fn motion_completes_through_loss_and_jitter() {
 #[test]
 fn a_link_cut_mid_motion_faults_and_reset_resumes_without_a_jump() {
     let _one = serial();
-    let mut rig = Rig::start("hil_cut", ProxyConfig::default(), 20);
+    let mut rig = Rig::start("hil_cut", ProxyConfig::default(), 20, None);
     let mut client = rig.daemon.client().unwrap();
     let mut audit = FaultAudit::default();
     let path = [[0.75, 0.15], [0.55, -0.15], [0.65, 0.0]];
@@ -431,7 +442,7 @@ fn corrupted_and_replayed_packets_are_rejected_and_counted() {
         replay: 0.02,
         ..LinkFaults::default()
     };
-    let mut rig = Rig::start("hil_corrupt", ProxyConfig::symmetric(77, hostile), 20);
+    let mut rig = Rig::start("hil_corrupt", ProxyConfig::symmetric(77, hostile), 20, None);
     let mut client = rig.daemon.client().unwrap();
     let mut audit = LimitAudit::new();
     let mut worst = 0.0;
