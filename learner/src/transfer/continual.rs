@@ -24,6 +24,7 @@ use super::reward::{self, ImageCircle, ImageTask};
 use super::robot::{RobotError, TrialRobot};
 use super::scenario::{Constraint, Scenario, ScenarioError};
 use super::search::{self, Context, Evaluator, Learner, TreeNode, Trial};
+use super::tree_es::TreeEsLearner;
 
 /// Which learner runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -32,8 +33,10 @@ pub enum Mode {
     /// The default learner ([`JacobianLearner`]).
     #[default]
     Default,
-    /// The paper's tree Q-learning ([`TreeQLearner`]).
+    /// The paper's tree Q-learning as written ([`TreeQLearner`]).
     Paper,
+    /// The tree search tuned into an evolution strategy ([`TreeEsLearner`]).
+    TreeEs,
     /// CMA-ES (baseline).
     Cmaes,
     /// Random search about the start (baseline).
@@ -46,6 +49,7 @@ impl Mode {
         match self {
             Self::Default => "default",
             Self::Paper => "paper",
+            Self::TreeEs => "tree-es",
             Self::Cmaes => "cmaes",
             Self::Random => "random",
         }
@@ -58,10 +62,11 @@ impl std::str::FromStr for Mode {
         match s {
             "default" => Ok(Self::Default),
             "paper" => Ok(Self::Paper),
+            "tree-es" => Ok(Self::TreeEs),
             "cmaes" => Ok(Self::Cmaes),
             "random" => Ok(Self::Random),
             other => Err(format!(
-                "unknown mode `{other}` (default, paper, cmaes or random)"
+                "unknown mode `{other}` (default, paper, tree-es, cmaes or random)"
             )),
         }
     }
@@ -100,6 +105,8 @@ pub enum AnyLearner {
     Default(JacobianLearner),
     /// See [`Mode::Paper`].
     Paper(TreeQLearner),
+    /// See [`Mode::TreeEs`].
+    TreeEs(TreeEsLearner),
     /// See [`Mode::Cmaes`].
     Cmaes(CmaEs),
     /// See [`Mode::Random`].
@@ -112,6 +119,7 @@ impl AnyLearner {
         match mode {
             Mode::Default => Self::Default(JacobianLearner::new(scenario.engineered)),
             Mode::Paper => Self::Paper(TreeQLearner::new(scenario.qlearn)),
+            Mode::TreeEs => Self::TreeEs(TreeEsLearner::new(scenario.tree_es)),
             Mode::Cmaes => Self::Cmaes(CmaEs::default()),
             Mode::Random => Self::Random(RandomSearch::default()),
         }
@@ -123,6 +131,7 @@ impl Learner for AnyLearner {
         match self {
             Self::Default(l) => l.name(),
             Self::Paper(l) => l.name(),
+            Self::TreeEs(l) => l.name(),
             Self::Cmaes(l) => l.name(),
             Self::Random(l) => l.name(),
         }
@@ -132,6 +141,7 @@ impl Learner for AnyLearner {
         match self {
             Self::Default(l) => l.prepare(context),
             Self::Paper(l) => l.prepare(context),
+            Self::TreeEs(l) => l.prepare(context),
             Self::Cmaes(l) => l.prepare(context),
             Self::Random(l) => l.prepare(context),
         }
@@ -146,6 +156,7 @@ impl Learner for AnyLearner {
         match self {
             Self::Default(l) => l.search(eval, start, rng),
             Self::Paper(l) => l.search(eval, start, rng),
+            Self::TreeEs(l) => l.search(eval, start, rng),
             Self::Cmaes(l) => l.search(eval, start, rng),
             Self::Random(l) => l.search(eval, start, rng),
         }

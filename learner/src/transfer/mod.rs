@@ -8,7 +8,10 @@
 //! - [`reward`]: eq. 10, shape similarity and constraint satisfaction.
 //! - [`human`]: where the human trajectory in image space comes from (a human
 //!   model trained in the image plane, or a CSV in pixels or table metres).
-//! - [`qlearn`]: the paper-faithful tree Q-learning with its QDCS (Fig. 15).
+//! - [`qlearn`]: the paper's tree Q-learning with its QDCS (Fig. 15), as
+//!   written (`--mode paper`).
+//! - [`tree_es`]: the tree search tuned into an evolution strategy
+//!   (`--mode tree-es`).
 //! - [`engineered`]: the default learner, which also uses the pixel paths it
 //!   observed (an image Jacobian) to propose near-solutions for the tree search.
 //! - [`memory`]: the robot's online DCS from constraints to coefficients, with
@@ -32,9 +35,10 @@ pub mod robot;
 pub mod scenario;
 pub mod search;
 pub mod trajectory;
+pub mod tree_es;
 
 pub use offline::OfflineRobot;
 pub use online::OnlineRobot;
 pub use reward::{ImageCircle, ImageTask, RewardConfig, Score, Similarity};
-pub use robot::{Observation, RobotError, TableObstacle, TrialOutcome, TrialRobot};
+pub use robot::{Observation, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth};
 pub use trajectory::TrajectorySpec;

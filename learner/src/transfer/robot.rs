@@ -54,6 +54,30 @@ pub struct TableObstacle {
     pub radius: f64,
 }
 
+/// What really happened in the last trial, where the robot knows it (the
+/// simulator does; a real arm without an external tracker does not). The
+/// learner never uses it: it is for judging the learner by the arm's true
+/// path ([`TrialRobot::truth`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Truth {
+    /// The flange's true path over the trajectory (from its first way point
+    /// to its last), table plane (x, y), metres, densely sampled (at least
+    /// every control-cycle-scale step the robot simulates, a few hundred
+    /// points or more for a 2.5 s trajectory).
+    pub path_m: Vec<[f64; 2]>,
+    /// The flange's true position at each way point's moment (the moments the
+    /// camera observation is taken at), metres, `N` points.
+    pub waypoints_m: Vec<[f64; 2]>,
+    /// The true marker centre at each way point's moment projected by the
+    /// true camera with no pixel noise, pixels, `N` points (`None`: behind
+    /// the camera or out of the image).
+    pub waypoints_px: Vec<Option<[f64; 2]>>,
+    /// Smallest 3-D distance between the tool and any obstacle cylinder over
+    /// the whole executed motion (approach included), metres; negative when
+    /// they intersect (contact). `None` when the scene has no obstacle.
+    pub clearance_m: Option<f64>,
+}
+
 /// Why a robot cannot go on at all (a refused trajectory is not an error: it
 /// is a [`TrialOutcome::Refused`]).
 #[derive(Debug, thiserror::Error)]
@@ -97,6 +121,22 @@ pub trait TrialRobot {
 
     /// Trials so far (every executed or refused trajectory and every visit).
     fn trials(&self) -> u64;
+
+    /// What really happened in the last executed trajectory (see [`Truth`]),
+    /// or `None` where this robot cannot know it (a real arm) or the last
+    /// trial was refused. Not a trial; never used by a learner.
+    fn truth(&self) -> Option<Truth> {
+        None
+    }
+
+    /// Where image point `px` lies in the table plane at the marker's height,
+    /// by the true camera (metres), where this robot knows its camera (the
+    /// simulator does). Used only to judge results (e.g. the human path in
+    /// table metres), never by a learner.
+    fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
+        let _ = px;
+        None
+    }
 }
 
 /// Counts trials of an inner robot, e.g. to give every constraint its own count.
@@ -115,5 +155,11 @@ impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
     }
     fn trials(&self) -> u64 {
         (**self).trials()
+    }
+    fn truth(&self) -> Option<Truth> {
+        (**self).truth()
+    }
+    fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
+        (**self).true_table_point(px)
     }
 }

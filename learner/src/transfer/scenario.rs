@@ -22,7 +22,7 @@
 //!
 //! Optional sections: `[reward]` ([`RewardConfig`]), `[trajectory]`
 //! (`coefficients`, `waypoints`, `duration_s`), `[qlearn]`
-//! ([`QLearnConfig`]), `[engineered]` ([`EngineeredConfig`]) and, for offline
+//! ([`QLearnConfig`]), `[tree_es]` ([`TreeEsConfig`]), `[engineered]` ([`EngineeredConfig`]) and, for offline
 //! runs, `[scene]` and `[camera]` (the simulator's sections of the same names
 //! in mimicd's TOML; online, the daemon's own are used). Relative paths are
 //! relative to the scenario file. Unknown keys are errors.
@@ -38,6 +38,7 @@ use super::human::{CsvUnit, HumanError, HumanSource};
 use super::qlearn::QLearnConfig;
 use super::reward::RewardConfig;
 use super::robot::TableObstacle;
+use super::tree_es::TreeEsConfig;
 
 /// Default trial budget per constraint.
 pub const DEFAULT_MAX_TRIALS: usize = 3000;
@@ -91,6 +92,8 @@ struct ScenarioFile {
     trajectory: TrajectoryFile,
     #[serde(default)]
     qlearn: QLearnConfig,
+    #[serde(default)]
+    tree_es: TreeEsConfig,
     #[serde(default)]
     engineered: EngineeredConfig,
     scene: Option<SceneConfig>,
@@ -189,6 +192,8 @@ pub struct Scenario {
     pub trajectory: TrajectoryFile,
     /// The paper learner's settings.
     pub qlearn: QLearnConfig,
+    /// The `tree-es` learner's settings.
+    pub tree_es: TreeEsConfig,
     /// The default learner's settings.
     pub engineered: EngineeredConfig,
     /// Trial budget per constraint.
@@ -233,6 +238,7 @@ impl Scenario {
         }
         raw.reward.validate().map_err(invalid)?;
         raw.qlearn.validate().map_err(invalid)?;
+        raw.tree_es.validate().map_err(invalid)?;
         let max_trials = raw.max_trials.unwrap_or(DEFAULT_MAX_TRIALS);
         if !(1..=1_000_000).contains(&max_trials) {
             return Err(invalid(format!(
@@ -343,6 +349,7 @@ impl Scenario {
             reward: raw.reward,
             trajectory: raw.trajectory,
             qlearn: raw.qlearn,
+            tree_es: raw.tree_es,
             engineered: raw.engineered,
             max_trials,
             scene: raw.scene,
@@ -445,6 +452,7 @@ impl Scenario {
             reward: RewardConfig::default(),
             trajectory: TrajectoryFile::default(),
             qlearn: QLearnConfig::default(),
+            tree_es: TreeEsConfig::default(),
             engineered: EngineeredConfig::default(),
             max_trials: DEFAULT_MAX_TRIALS,
             scene: None,
