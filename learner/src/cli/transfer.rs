@@ -351,7 +351,9 @@ struct FeedReport {
     clearance_px: Option<f64>,
     constraints_met: bool,
     nearest_solution: Option<String>,
-    distance_to_nearest_m: Option<f64>,
+    /// The memory's distance to the nearest remembered solution: the
+    /// relative constraints' distance plus the endpoints' over the line's length.
+    distance_to_nearest: Option<f64>,
 }
 
 /// `mimic-learner feed`.
@@ -369,27 +371,20 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         source: 0,
         demo: None,
     };
-    let c = constraint.vector();
-    let theta = model.guess(&c).ok_or_else(|| Failure {
+    let theta = model.guess(&constraint).ok_or_else(|| Failure {
         code: MODEL,
         error: anyhow!(
             "the robot model {} has no solutions yet",
             a.robot_model.display()
         ),
     })?;
-    let nearest = model.nearest(&c);
-    let distance = nearest.map(|s| {
-        s.constraint
-            .iter()
-            .zip(&c)
-            .map(|(x, y)| (x - y) * (x - y))
-            .sum::<f64>()
-            .sqrt()
-    });
-    if distance.is_some_and(|d| d > 0.1) {
+    let neighbour = model.neighbours(&constraint, 1).into_iter().next();
+    let nearest = neighbour.map(|(s, _)| s);
+    let distance = neighbour.map(|(_, d)| d);
+    if distance.is_some_and(|d| d > 0.2) {
         tracing::warn!(
-            "the constraint is {:.0} mm from the nearest one the robot learnt; the guess may be poor",
-            distance.unwrap_or(0.0) * 1000.0
+            "the constraint is {:.2} (relative obstacle and endpoint distance over the line's length) from the nearest one the robot learnt; the guess may be poor",
+            distance.unwrap_or(0.0)
         );
     }
     let mut robot = OnlineRobot::connect(&a.prefix, Some(model.spec), OnlineOptions::default())
@@ -453,7 +448,7 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
             && score.end_error_px <= model.reward.endpoint_tolerance_px
             && score.clearance_px >= 0.0,
         nearest_solution: nearest.map(|s| s.name.clone()),
-        distance_to_nearest_m: distance,
+        distance_to_nearest: distance,
         observed_px: image,
     };
     robot

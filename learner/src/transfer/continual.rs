@@ -16,14 +16,16 @@ use mimic_sim::Workspace;
 use crate::perception::FourCornerMap;
 
 use super::baselines::{CmaEs, RandomSearch};
-use super::engineered::JacobianLearner;
+use super::engineered::{
+    EngineeredConfig, JacobianLearner, hint_proposal, map_image, map_proposal,
+};
 use super::human::HumanError;
 use super::memory::{RobotModel, Solution};
 use super::qlearn::TreeQLearner;
-use super::reward::{self, ImageCircle, ImageTask};
+use super::reward::{self, ImageCircle, ImageTask, RewardConfig};
 use super::robot::{RobotError, TrialRobot};
 use super::scenario::{Constraint, Scenario, ScenarioError};
-use super::search::{self, Context, Evaluator, Learner, TreeNode, Trial};
+use super::search::{self, Context, Evaluator, Hint, Learner, TreeNode, Trial};
 use super::tree_es::TreeEsLearner;
 
 /// Which learner runs.
@@ -193,6 +195,61 @@ pub struct ConstraintReport {
     pub end_error_px: f64,
     /// Clearance from the obstacle circle in the image, pixels (`null` without one).
     pub clearance_px: Option<f64>,
+    /// Where the search started and why ([`StartChoice`]).
+    pub start: StartChoice,
+    /// The truth of the best trial, from the simulator (`null` where the
+    /// robot cannot know it, e.g. a real arm).
+    pub truth: Option<TruthReport>,
+}
+
+/// A candidate start of a constraint's search, scored before any trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartCandidate {
+    /// Where it came from: `null` (the null trajectory), `proposal` (the
+    /// learner's own fit of the human path through its four-corner map),
+    /// `memory` (the robot DCS's guess placed on this constraint's start and
+    /// end), `neighbour <name>` (a remembered solution placed here), `step
+    /// from <name>` (a Gauss-Newton step from a nearby remembered solution
+    /// under its learnt Jacobian).
+    pub source: String,
+    /// The eq. 10 reward the robot's four-corner map predicts for it (no
+    /// trial spent), 0 best.
+    pub predicted_reward: f64,
+}
+
+/// Which candidate start a search used, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartChoice {
+    /// The candidate used ([`StartCandidate::source`]).
+    pub used: String,
+    /// Why, in words.
+    pub why: String,
+    /// Every candidate scored, in the order they were made.
+    pub candidates: Vec<StartCandidate>,
+}
+
+/// The truth of a constraint's best trial, judged on what the simulator
+/// knows (the flange's true path, the tool against the obstacle in 3-D).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TruthReport {
+    /// Distance of the flange's true start from the constraint's start, metres.
+    pub start_error_m: f64,
+    /// Distance of its true end from the constraint's end, metres.
+    pub end_error_m: f64,
+    /// Smallest 3-D distance between the tool and the obstacle over the
+    /// executed motion, metres (negative: contact); `null` without one.
+    pub clearance_m: Option<f64>,
+    /// Hausdorff distance between the flange's true path and the human path
+    /// placed on the table by the true camera, metres (`null` when the human
+    /// path cannot be placed).
+    pub hausdorff_m: Option<f64>,
+    /// Hausdorff distance between the human path and the true marker path
+    /// projected by the true camera without noise, pixels.
+    pub hausdorff_px: f64,
+    /// The truth test: start and end within
+    /// [`RewardConfig::truth_endpoint_tolerance_m`](super::RewardConfig::truth_endpoint_tolerance_m),
+    /// no contact, shape (`hausdorff_px`) within the Hausdorff tolerance.
+    pub solved: bool,
 }
 
 /// The run's summary (`--json`).
@@ -216,6 +273,9 @@ pub struct Summary {
     pub total_trials: u64,
     /// Units in the robot's DCS at the end.
     pub robot_units: usize,
+    /// Constraints that pass the truth test / constraints (`null` where the
+    /// robot cannot know the truth).
+    pub truth_solved_fraction: Option<f64>,
 }
 
 /// The report: `{"constraints": [...], "summary": {...}}`.
@@ -357,6 +417,7 @@ pub fn image_task(
 }
 
 /// The report of one constraint from its best trial.
+#[allow(clippy::too_many_arguments)]
 fn constraint_report(
     constraint: &Constraint,
     map: &FourCornerMap,
@@ -364,6 +425,8 @@ fn constraint_report(
     trials: usize,
     solved: bool,
     warm_start: bool,
+    start: StartChoice,
+    truth: Option<TruthReport>,
 ) -> ConstraintReport {
     let table: Vec<[f64; 2]> = best
         .image
@@ -400,7 +463,214 @@ fn constraint_report(
         start_error_px: s.start_error_px,
         end_error_px: s.end_error_px,
         clearance_px: constraint.obstacle.map(|_| s.clearance_px),
+        start,
+        truth,
     }
+}
+
+/// The success test of `constraint` for the learner: `config` with the
+/// endpoint pixel tolerance tightened to what
+/// [`RewardConfig::endpoint_tolerance_m`] spans in the image at the start and
+/// the end, by the robot's own four-corner map (its smallest local scale).
+pub fn local_reward(
+    config: &RewardConfig,
+    map: &FourCornerMap,
+    constraint: &Constraint,
+) -> RewardConfig {
+    let mut out = *config;
+    let scale = [constraint.start, constraint.end]
+        .iter()
+        .filter_map(|&p| smallest_scale(map, p))
+        .fold(f64::INFINITY, f64::min);
+    if scale.is_finite() && scale > 0.0 {
+        out.endpoint_tolerance_px = config
+            .endpoint_tolerance_px
+            .min(config.endpoint_tolerance_m * scale);
+    }
+    out
+}
+
+/// The smallest local scale of `map` at table point `p`, pixels per metre
+/// (the smallest singular value of its 2x2 derivative).
+fn smallest_scale(map: &FourCornerMap, p: [f64; 2]) -> Option<f64> {
+    let h = 1e-4;
+    let at = |dx: f64, dy: f64| map.to_image([p[0] + dx, p[1] + dy]);
+    let (xp, xm, yp, ym) = (at(h, 0.0)?, at(-h, 0.0)?, at(0.0, h)?, at(0.0, -h)?);
+    let j = nalgebra::Matrix2::new(
+        (xp[0] - xm[0]) / (2.0 * h),
+        (yp[0] - ym[0]) / (2.0 * h),
+        (xp[1] - xm[1]) / (2.0 * h),
+        (yp[1] - ym[1]) / (2.0 * h),
+    );
+    let s = j.singular_values();
+    let min = s[0].min(s[1]);
+    min.is_finite().then_some(min)
+}
+
+/// The robot's prediction, through its four-corner map, of the reward of
+/// `theta` (no trial).
+fn predicted_reward(
+    spec: &super::TrajectorySpec,
+    map: &FourCornerMap,
+    task: &ImageTask,
+    config: &RewardConfig,
+    theta: &[f64],
+) -> f64 {
+    let image = map_image(spec, map, theta);
+    let r = reward::score(task, &image, config).reward;
+    if r.is_finite() { r } else { f64::NEG_INFINITY }
+}
+
+/// Endpoints within this of a remembered solution's (metres, each) make its
+/// learnt Jacobian a model of this constraint's image region.
+const NEAR_ENDPOINTS_M: f64 = 0.02;
+/// Remembered neighbours offered as candidate starts.
+const NEIGHBOUR_CANDIDATES: usize = 3;
+
+/// Scores every candidate start before a trial is spent and picks the one of
+/// best predicted reward (the four-corner map's prediction of eq. 10), so
+/// that a warm start is never worse, by the robot's own estimate, than a
+/// cold one. The paper's searches (`paper`, `tree-es`) and the baselines
+/// start from the null trajectory (the paper's Θ0 of the first constraint),
+/// the memory's guess or a neighbour; the default learner from its own
+/// proposal, the memory's guess, a neighbour or a step from a nearby one.
+/// Returns the start, the choice for the report, and the hint (the
+/// remembered solution's local linear model) when the start came from a
+/// nearby solution that kept one.
+#[allow(clippy::too_many_arguments)]
+pub fn choose_start(
+    mode: Mode,
+    engineered: &EngineeredConfig,
+    spec: &super::TrajectorySpec,
+    map: &FourCornerMap,
+    task: &ImageTask,
+    config: &RewardConfig,
+    model: &RobotModel,
+    constraint: &Constraint,
+) -> (Vec<f64>, StartChoice, Option<Hint>) {
+    let mut list: Vec<(String, Vec<f64>, Option<Hint>)> = Vec::new();
+    match mode {
+        Mode::Default => {
+            if let Some(t) = map_proposal(engineered, spec, map, task) {
+                list.push(("proposal".into(), t, None));
+            }
+        }
+        _ => list.push(("null".into(), spec.null(), None)),
+    }
+    if let Some(t) = model.guess(constraint) {
+        list.push(("memory".into(), t, None));
+    }
+    for (s, _) in model.neighbours(constraint, NEIGHBOUR_CANDIDATES) {
+        let near = (s.start[0] - constraint.start[0]).hypot(s.start[1] - constraint.start[1])
+            <= NEAR_ENDPOINTS_M
+            && (s.end[0] - constraint.end[0]).hypot(s.end[1] - constraint.end[1])
+                <= NEAR_ENDPOINTS_M;
+        let hint = if near && mode == Mode::Default {
+            RobotModel::hint_of(s)
+        } else {
+            None
+        };
+        if let Some(t) = model.place(s, constraint) {
+            list.push((format!("neighbour {}", s.name), t, hint.clone()));
+        }
+        if let Some(h) = hint
+            && let Some(t) = hint_proposal(engineered, task, &h)
+        {
+            list.push((format!("step from {}", s.name), t, Some(h)));
+        }
+    }
+    if list.is_empty() {
+        list.push(("null".into(), spec.null(), None));
+    }
+    let scored: Vec<(String, Vec<f64>, Option<Hint>, f64)> = list
+        .into_iter()
+        .map(|(n, t, h)| {
+            let r = predicted_reward(spec, map, task, config, &t);
+            (n, t, h, r)
+        })
+        .collect();
+    let mut best = 0;
+    for (i, c) in scored.iter().enumerate() {
+        if c.3 > scored[best].3 {
+            best = i;
+        }
+    }
+    let candidates: Vec<StartCandidate> = scored
+        .iter()
+        .map(|c| StartCandidate {
+            source: c.0.clone(),
+            predicted_reward: c.3,
+        })
+        .collect();
+    let why = if scored.len() == 1 {
+        "the only candidate".to_owned()
+    } else {
+        let second = scored
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != best)
+            .map(|(_, c)| c.3)
+            .fold(f64::NEG_INFINITY, f64::max);
+        format!(
+            "best predicted reward through the four-corner map ({:.2}; next best {:.2})",
+            scored[best].3, second
+        )
+    };
+    let (used, theta, hint, _) = scored
+        .into_iter()
+        .nth(best)
+        .unwrap_or_else(|| ("null".into(), spec.null(), None, f64::NEG_INFINITY));
+    (
+        theta,
+        StartChoice {
+            used,
+            why,
+            candidates,
+        },
+        hint,
+    )
+}
+
+/// The truth of `best`, where the robot knows it.
+fn truth_report<R: TrialRobot + ?Sized>(
+    robot: &R,
+    constraint: &Constraint,
+    task: &ImageTask,
+    best: &Trial,
+    config: &RewardConfig,
+) -> Option<TruthReport> {
+    let truth = best.truth.as_ref()?;
+    let (first, last) = (truth.path_m.first()?, truth.path_m.last()?);
+    let dist = |a: &[f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let human_m: Option<Vec<[f64; 2]>> = task
+        .human
+        .iter()
+        .map(|&p| robot.true_table_point(p))
+        .collect();
+    let seen_px: Vec<[f64; 2]> = truth.waypoints_px.iter().flatten().copied().collect();
+    let hausdorff_px = if seen_px.len() == truth.waypoints_px.len() {
+        reward::hausdorff(&task.human, &seen_px)
+    } else {
+        f64::INFINITY
+    };
+    let start_error_m = dist(first, constraint.start);
+    let end_error_m = dist(last, constraint.end);
+    let clearance_m = match constraint.obstacle {
+        Some(_) => Some(truth.clearance_m.unwrap_or(f64::INFINITY)),
+        None => truth.clearance_m,
+    };
+    let solved = start_error_m <= config.truth_endpoint_tolerance_m
+        && end_error_m <= config.truth_endpoint_tolerance_m
+        && clearance_m.is_none_or(|c| c >= 0.0)
+        && hausdorff_px <= config.hausdorff_tolerance_px;
+    Some(TruthReport {
+        start_error_m,
+        end_error_m,
+        clearance_m,
+        hausdorff_m: human_m.map(|h| reward::hausdorff(&truth.path_m, &h)),
+        hausdorff_px,
+        solved,
+    })
 }
 
 /// Runs continual learning over `scenario` on `robot`.
@@ -454,19 +724,24 @@ pub fn run<R: TrialRobot + ?Sized>(
         let task = image_task(scenario, constraint, &map, spec.waypoints)?;
         robot.set_obstacles(constraint.obstacle.as_slice())?;
         let c = constraint.vector();
-        let guess = model.guess(&c);
-        let warm_start = guess.is_some();
-        let start = guess.unwrap_or_else(|| spec.null());
-        let hint = match options.mode {
-            Mode::Default => model.hint(&c),
-            _ => None,
-        };
+        let config = local_reward(&scenario.reward, &map, constraint);
+        let (start, choice, hint) = choose_start(
+            options.mode,
+            &scenario.engineered,
+            &spec,
+            &map,
+            &task,
+            &config,
+            &model,
+            constraint,
+        );
+        let warm_start = !matches!(choice.used.as_str(), "null" | "proposal");
         learner.prepare(&Context {
             constraint: c.clone(),
             map,
             hint,
         });
-        let mut eval = Evaluator::new(&mut *robot, &task, scenario.reward, scenario.max_trials);
+        let mut eval = Evaluator::new(&mut *robot, &task, config, scenario.max_trials);
         let result = search::solve(&mut learner, &mut eval, &start, &mut rng)?;
         let Some(result) = result else {
             return Err(TransferError::Robot(RobotError::Other(format!(
@@ -475,6 +750,7 @@ pub fn run<R: TrialRobot + ?Sized>(
             ))));
         };
         let extra = if index == 0 { calibration_trials } else { 0 };
+        let truth = truth_report(&*robot, constraint, &task, &result.best, &config);
         let report = constraint_report(
             constraint,
             &map,
@@ -482,6 +758,8 @@ pub fn run<R: TrialRobot + ?Sized>(
             result.trials + extra,
             result.solved,
             warm_start,
+            choice,
+            truth,
         );
         if result.solved {
             let jacobian = match &learner {
@@ -492,6 +770,8 @@ pub fn run<R: TrialRobot + ?Sized>(
                 .remember(Solution {
                     name: constraint.name.clone(),
                     constraint: c,
+                    start: constraint.start,
+                    end: constraint.end,
                     theta: result.best.theta.clone(),
                     image: result
                         .best
@@ -546,6 +826,12 @@ fn summarise(
     let later_trials_mean =
         (!later.is_empty()).then(|| later.iter().sum::<f64>() / later.len() as f64);
     let solved = reports.iter().filter(|r| r.solved).count();
+    let truths: Vec<bool> = reports
+        .iter()
+        .filter_map(|r| r.truth.map(|t| t.solved))
+        .collect();
+    let truth_solved_fraction = (!reports.is_empty() && truths.len() == reports.len())
+        .then(|| truths.iter().filter(|&&t| t).count() as f64 / reports.len() as f64);
     Summary {
         mode: options.mode.name().to_owned(),
         seed: options.seed,
@@ -562,6 +848,7 @@ fn summarise(
         calibration_trials,
         total_trials,
         robot_units,
+        truth_solved_fraction,
     }
 }
 

@@ -12,10 +12,13 @@
 //! - After every trial the Jacobian is corrected by Broyden's update from the
 //!   observed change of the image path, so lens distortion and anything else
 //!   the map misses are learnt from the robot's own observations.
-//! - A warm start from the robot memory brings the remembered solution's image
-//!   path and Jacobian ([`Hint`]): the first proposal is one Gauss-Newton step
-//!   from the remembered solution toward the new task, often a solution at the
-//!   first trial.
+//! - The first trial is the start the continual loop chose among its
+//!   candidates (this learner's own map proposal, the robot memory's guess,
+//!   remembered neighbours placed on the new endpoints, a Gauss-Newton step
+//!   from a nearby remembered solution: [`hint_proposal`]), each scored by the
+//!   map's predicted reward before any trial. When it came from a nearby
+//!   remembered solution, that solution's learnt Jacobian ([`Hint`]) is the
+//!   first Jacobian.
 //! - The step minimises the time-aligned distance to the human path, with the
 //!   start and end points weighted up and the obstacle circle as a linearised
 //!   hinge, plus a Levenberg-Marquardt damping that grows when a step fails.
@@ -131,7 +134,11 @@ pub fn map_jacobian(spec: &TrajectorySpec, map: &FourCornerMap, theta: &[f64]) -
 
 /// The image path the four-corner map predicts for `theta` (`None` where a
 /// point does not map).
-fn map_image(spec: &TrajectorySpec, map: &FourCornerMap, theta: &[f64]) -> Vec<Option<[f64; 2]>> {
+pub fn map_image(
+    spec: &TrajectorySpec,
+    map: &FourCornerMap,
+    theta: &[f64],
+) -> Vec<Option<[f64; 2]>> {
     spec.decode(theta)
         .into_iter()
         .map(|p| map.to_image(p))
@@ -301,8 +308,10 @@ impl Learner for JacobianLearner {
         let config = self.config;
         // The first proposal and the first Jacobian.
         let (first, mut j) = match (&self.hint, &self.map) {
+            // The start was chosen from this remembered solution (a step from
+            // it, or it placed here): its learnt Jacobian is the better model.
             (Some(h), _) if h.jacobian.len() == 4 * spec.waypoints * spec.coefficients => (
-                hint_proposal(&config, &task, h).unwrap_or_else(|| start.to_vec()),
+                start.to_vec(),
                 DMatrix::from_row_slice(2 * spec.waypoints, spec.dim(), &h.jacobian),
             ),
             (_, Some(map)) => {

@@ -2,6 +2,15 @@
 //! the coefficients that solved them, so that every later constraint starts
 //! from its guess instead of the null trajectory; saved as the robot model.
 //!
+//! Constraints and solutions are kept relative to the movement (the paper's
+//! `p = B/A`, §2.5): the key is [`Constraint::vector`] (the obstacle along and
+//! across the start→end line and its radius, over the line's length), and the
+//! stored coefficients are those of the solution's way points in the line's
+//! frame ([`LineFrame`]). A guess is placed on the new constraint's own start
+//! and end by the same rotation and scale, so what was learnt between one
+//! pair of endpoints serves any other. The DCT is linear and the same on both
+//! axes, so this placement of the `m` coefficients is exact.
+//!
 //! Each remembered solution also keeps what the robot saw doing it, its image
 //! path and image Jacobian (a local linear map of how the coefficients move
 //! the image path): the default learner starts a nearby constraint with one
@@ -19,18 +28,24 @@ use crate::perception::FourCornerMap;
 
 use super::TrajectorySpec;
 use super::reward::RewardConfig;
+use super::scenario::{Constraint, LineFrame};
 use super::search::Hint;
 
-/// Version of the robot model file format.
-pub const ROBOT_MODEL_FORMAT_VERSION: u32 = 1;
+/// Version of the robot model file format (2: constraints relative to the
+/// movement, solutions with their start and end).
+pub const ROBOT_MODEL_FORMAT_VERSION: u32 = 2;
 
 /// One solved constraint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Solution {
     /// The constraint's name in its scenario.
     pub name: String,
-    /// The constraint vector ([`Constraint::vector`](super::scenario::Constraint::vector)).
+    /// The constraint vector, relative to the movement ([`Constraint::vector`]).
     pub constraint: Vec<f64>,
+    /// The constraint's start, table plane, metres.
+    pub start: [f64; 2],
+    /// The constraint's end, metres.
+    pub end: [f64; 2],
     /// The coefficients that solved it.
     pub theta: Vec<f64>,
     /// What the camera saw, `N` points, pixels.
@@ -121,6 +136,13 @@ impl RobotModel {
                 self.spec.dim()
             ));
         }
+        let frame = LineFrame::new(solution.start, solution.end).ok_or_else(|| {
+            format!(
+                "solution {}: its start {:?} is its end {:?}",
+                solution.name, solution.start, solution.end
+            )
+        })?;
+        let relative = self.to_relative(&frame, &solution.theta);
         if self.dcs.is_none() {
             let net = Dcs::new_online(
                 solution.constraint.len(),
@@ -131,44 +153,114 @@ impl RobotModel {
             self.dcs = Some(net);
         }
         if let Some(net) = self.dcs.as_mut() {
-            net.insert(&solution.constraint, &solution.theta)
+            net.insert(&solution.constraint, &relative)
                 .map_err(|e| format!("robot DCS: {e}"))?;
         }
         self.solutions.push(solution);
         Ok(())
     }
 
-    /// The DCS's guess of the coefficients for `constraint` (`None` before
-    /// the first solution).
-    pub fn guess(&self, constraint: &[f64]) -> Option<Vec<f64>> {
+    /// The spec of coefficients in a line's frame: the same basis, no origin.
+    fn frame_spec(&self) -> TrajectorySpec {
+        TrajectorySpec {
+            origin: [0.0, 0.0],
+            ..self.spec
+        }
+    }
+
+    /// `theta` (absolute, about the spec's origin) as the coefficients of its
+    /// way points in `frame`.
+    fn to_relative(&self, frame: &LineFrame, theta: &[f64]) -> Vec<f64> {
+        let points: Vec<[f64; 2]> = self
+            .spec
+            .decode(theta)
+            .into_iter()
+            .map(|p| frame.to_frame(p))
+            .collect();
+        self.frame_spec().encode(&points)
+    }
+
+    /// Coefficients in `frame` placed back in the table (about the spec's
+    /// origin).
+    fn from_relative(&self, frame: &LineFrame, relative: &[f64]) -> Vec<f64> {
+        let points: Vec<[f64; 2]> = self
+            .frame_spec()
+            .decode(relative)
+            .into_iter()
+            .map(|q| frame.from_frame(q))
+            .collect();
+        self.spec.encode(&points)
+    }
+
+    /// A remembered solution placed on `constraint`'s start and end.
+    pub fn place(&self, solution: &Solution, constraint: &Constraint) -> Option<Vec<f64>> {
+        let from = LineFrame::new(solution.start, solution.end)?;
+        let to = constraint.frame()?;
+        let theta = self.from_relative(&to, &self.to_relative(&from, &solution.theta));
+        theta.iter().all(|v| v.is_finite()).then_some(theta)
+    }
+
+    /// The DCS's guess of the coefficients for `constraint`, placed on its
+    /// start and end (`None` before the first solution).
+    pub fn guess(&self, constraint: &Constraint) -> Option<Vec<f64>> {
         let net = self.dcs.as_ref()?;
-        net.predict(constraint)
+        let frame = constraint.frame()?;
+        let relative = net
+            .predict(&constraint.vector())
             .ok()
-            .filter(|t| t.len() == self.spec.dim() && t.iter().all(|v| v.is_finite()))
+            .filter(|t| t.len() == self.spec.dim() && t.iter().all(|v| v.is_finite()))?;
+        let theta = self.from_relative(&frame, &relative);
+        theta.iter().all(|v| v.is_finite()).then_some(theta)
     }
 
-    /// The remembered solution nearest `constraint` (Euclidean, metres).
-    pub fn nearest(&self, constraint: &[f64]) -> Option<&Solution> {
-        let d2 = |s: &Solution| -> f64 {
-            s.constraint
-                .iter()
-                .zip(constraint)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum()
-        };
-        self.solutions
+    /// How far apart two situations are: the relative constraints'
+    /// Euclidean distance plus the endpoints' distance over the new line's
+    /// length (so a solution at the same place with the same relative
+    /// obstacle is nearest, and at other endpoints the relative obstacle
+    /// counts most).
+    fn distance(solution: &Solution, constraint: &Constraint) -> f64 {
+        let c = constraint.vector();
+        let rel: f64 = solution
+            .constraint
             .iter()
-            .filter(|s| s.constraint.len() == constraint.len())
-            .min_by(|a, b| d2(a).total_cmp(&d2(b)))
+            .zip(&c)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        let length = constraint.frame().map_or(1.0, |f| f.length());
+        let d = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        rel + 0.5 * (d(solution.start, constraint.start) + d(solution.end, constraint.end)) / length
     }
 
-    /// The nearest solution's local linear model, if it kept a Jacobian.
-    pub fn hint(&self, constraint: &[f64]) -> Option<Hint> {
-        let s = self.nearest(constraint)?;
+    /// Up to `k` remembered solutions nearest `constraint`, nearest first,
+    /// with their distances (see the relative constraint and endpoint
+    /// distance documented on the private `distance`).
+    pub fn neighbours(&self, constraint: &Constraint, k: usize) -> Vec<(&Solution, f64)> {
+        let dim = constraint.vector().len();
+        let mut all: Vec<(&Solution, f64)> = self
+            .solutions
+            .iter()
+            .filter(|s| s.constraint.len() == dim)
+            .map(|s| (s, Self::distance(s, constraint)))
+            .collect();
+        all.sort_by(|a, b| a.1.total_cmp(&b.1));
+        all.truncate(k);
+        all
+    }
+
+    /// The remembered solution nearest `constraint`.
+    pub fn nearest(&self, constraint: &Constraint) -> Option<&Solution> {
+        self.neighbours(constraint, 1).first().map(|(s, _)| *s)
+    }
+
+    /// A solution's local linear model of the image path, if it kept a
+    /// Jacobian. It holds where the solution was learnt: its image path and
+    /// Jacobian are those of its own endpoints.
+    pub fn hint_of(solution: &Solution) -> Option<Hint> {
         Some(Hint {
-            theta: s.theta.clone(),
-            image: s.image.clone(),
-            jacobian: s.jacobian.clone()?,
+            theta: solution.theta.clone(),
+            image: solution.image.clone(),
+            jacobian: solution.jacobian.clone()?,
         })
     }
 
@@ -259,11 +351,28 @@ mod tests {
         )
     }
 
-    fn solution(c: f64) -> Solution {
-        Solution {
+    fn constraint(c: f64) -> Constraint {
+        Constraint {
             name: format!("c{c}"),
-            constraint: vec![0.6, -0.2, 0.6, 0.2, c, 0.0, 0.05],
-            theta: (0..10).map(|k| c * k as f64).collect(),
+            start: [0.6, -0.2],
+            end: [0.6, 0.2],
+            obstacle: Some(super::super::TableObstacle {
+                center: [c, 0.0],
+                radius: 0.05,
+            }),
+            source: 0,
+            demo: None,
+        }
+    }
+
+    fn solution(c: f64) -> Solution {
+        let k = constraint(c);
+        Solution {
+            name: k.name.clone(),
+            constraint: k.vector(),
+            start: k.start,
+            end: k.end,
+            theta: (0..10).map(|i| (c - 0.6) * i as f64).collect(),
             image: vec![[0.0; 2]; 20],
             human: vec![[0.0; 2]; 20],
             jacobian: Some(vec![0.5; 400]),
@@ -274,19 +383,61 @@ mod tests {
     fn remembered_solutions_are_recalled_and_guessed() {
         for mode in ["default", "paper"] {
             let mut m = model(mode);
-            assert!(m.guess(&solution(0.6).constraint).is_none());
+            assert!(m.guess(&constraint(0.6)).is_none());
             m.remember(solution(0.6)).expect("remember");
             m.remember(solution(0.7)).expect("remember");
             m.remember(solution(0.65)).expect("remember");
-            let g = m.guess(&solution(0.7).constraint).expect("guess");
+            let g = m.guess(&constraint(0.7)).expect("guess");
             for (a, b) in g.iter().zip(&solution(0.7).theta) {
                 assert!((a - b).abs() < 1e-3, "{mode}: {a} vs {b}");
             }
-            assert_eq!(
-                m.nearest(&solution(0.69).constraint).expect("nearest").name,
-                "c0.7"
+            assert_eq!(m.nearest(&constraint(0.69)).expect("nearest").name, "c0.7");
+            assert!(RobotModel::hint_of(m.nearest(&constraint(0.69)).expect("nearest")).is_some());
+        }
+    }
+
+    /// The same relative situation between other endpoints (rotated by 90°
+    /// and half as long) gets the remembered path rotated and scaled onto
+    /// them: what was learnt at one pair of endpoints transfers.
+    #[test]
+    fn a_solution_is_placed_on_other_endpoints_by_rotation_and_scale() {
+        let mut m = model("paper");
+        let sol = solution(0.65);
+        m.remember(sol.clone()).expect("remember");
+        let frame = constraint(0.65).frame().expect("frame");
+        let moved = Constraint {
+            name: "moved".into(),
+            start: [0.55, 0.0],
+            end: [0.75, 0.0],
+            obstacle: Some(super::super::TableObstacle {
+                center: [0.65, -0.025],
+                radius: 0.025,
+            }),
+            source: 0,
+            demo: None,
+        };
+        for (a, b) in moved.vector().iter().zip(&sol.constraint) {
+            assert!(
+                (a - b).abs() < 1e-12,
+                "{:?} vs {:?}",
+                moved.vector(),
+                sol.constraint
             );
-            assert!(m.hint(&solution(0.69).constraint).is_some());
+        }
+        let to = moved.frame().expect("frame");
+        let want: Vec<[f64; 2]> = m
+            .spec
+            .decode(&sol.theta)
+            .into_iter()
+            .map(|p| to.from_frame(frame.to_frame(p)))
+            .collect();
+        for theta in [
+            m.place(&sol, &moved).expect("placed"),
+            m.guess(&moved).expect("guess"),
+        ] {
+            for (p, q) in m.spec.decode(&theta).iter().zip(&want) {
+                assert!((p[0] - q[0]).hypot(p[1] - q[1]) < 1e-9, "{p:?} vs {q:?}");
+            }
         }
     }
 
@@ -300,15 +451,12 @@ mod tests {
         m.save(&path).expect("save");
         let back = RobotModel::load(&path).expect("load");
         assert_eq!(back.solutions, m.solutions);
-        assert_eq!(
-            back.guess(&solution(0.6).constraint),
-            m.guess(&solution(0.6).constraint)
-        );
+        assert_eq!(back.guess(&constraint(0.6)), m.guess(&constraint(0.6)));
         std::fs::write(&path, "{}").expect("write");
         assert!(RobotModel::load(&path).is_err());
         let text = serde_json::to_string(&m)
             .expect("json")
-            .replace("\"format_version\":1", "\"format_version\":9");
+            .replace("\"format_version\":2", "\"format_version\":9");
         std::fs::write(&path, text).expect("write");
         let err = RobotModel::load(&path).expect_err("version").to_string();
         assert!(err.contains("format version 9"), "{err}");

@@ -86,6 +86,17 @@ pub struct RewardConfig {
     /// Success: Hausdorff distance to the human path at most this, pixels.
     /// Default 8.
     pub hausdorff_tolerance_px: f64,
+    /// Success, the learner's own judgement in the table: the start and end
+    /// pixel tolerance of a constraint is tightened to what this many metres
+    /// span in the image there, by the robot's four-corner map (its smallest
+    /// local scale), so that far from the camera, where one pixel spans 6 mm
+    /// of table, 3 px does not pass a 15 mm miss. Default 0.004 (below the
+    /// truth test's 5 mm, leaving room for the map's own error).
+    pub endpoint_tolerance_m: f64,
+    /// The truth test (judged on the simulator's true flange path, never
+    /// seen by the learner): start and end each within this, metres.
+    /// Default 0.005.
+    pub truth_endpoint_tolerance_m: f64,
     /// The path should keep this far outside the obstacle circle, pixels; the
     /// constraint term charges for entering this margin. Success needs only
     /// clearance >= 0. Default 2.
@@ -103,6 +114,8 @@ impl Default for RewardConfig {
             unseen_px: 100.0,
             endpoint_tolerance_px: 3.0,
             hausdorff_tolerance_px: 8.0,
+            endpoint_tolerance_m: 0.004,
+            truth_endpoint_tolerance_m: 0.005,
             obstacle_margin_px: 2.0,
         }
     }
@@ -118,6 +131,12 @@ impl RewardConfig {
             ("unseen_px", self.unseen_px, 0.0),
             ("endpoint_tolerance_px", self.endpoint_tolerance_px, 0.0),
             ("hausdorff_tolerance_px", self.hausdorff_tolerance_px, 0.0),
+            ("endpoint_tolerance_m", self.endpoint_tolerance_m, 0.0),
+            (
+                "truth_endpoint_tolerance_m",
+                self.truth_endpoint_tolerance_m,
+                0.0,
+            ),
             ("obstacle_margin_px", self.obstacle_margin_px, -1.0),
             ("obstacle_weight", self.obstacle_weight, -1e-12),
         ];

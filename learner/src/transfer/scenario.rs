@@ -152,32 +152,87 @@ pub struct Constraint {
 }
 
 /// Length of [`Constraint::vector`].
-pub const CONSTRAINT_DIM: usize = 7;
+pub const CONSTRAINT_DIM: usize = 3;
+
+/// The frame of a movement's start→end line in the table plane: the paper's
+/// relative description of a constraint (§2.5, `p = B/A`). Coordinates in it
+/// are along the line from the start and across it (positive to the left of
+/// start→end, i.e. the line direction turned +90° about the vertical),
+/// divided by the line's length `A`, so that what was learnt between one
+/// pair of endpoints transfers to any other by rotation and scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFrame {
+    start: [f64; 2],
+    along: [f64; 2],
+    length: f64,
+}
+
+impl LineFrame {
+    /// The frame of the line from `start` to `end` (`None` when they are
+    /// less than a micrometre apart or not finite).
+    pub fn new(start: [f64; 2], end: [f64; 2]) -> Option<Self> {
+        let (dx, dy) = (end[0] - start[0], end[1] - start[1]);
+        let length = dx.hypot(dy);
+        (length.is_finite() && length > 1e-6 && start.iter().all(|v| v.is_finite())).then_some(
+            Self {
+                start,
+                along: [dx / length, dy / length],
+                length,
+            },
+        )
+    }
+
+    /// The line's length `A`, metres.
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// Table point `p` in the frame: (along, across) / `A`.
+    pub fn to_frame(&self, p: [f64; 2]) -> [f64; 2] {
+        let (dx, dy) = (p[0] - self.start[0], p[1] - self.start[1]);
+        let [ux, uy] = self.along;
+        [
+            (dx * ux + dy * uy) / self.length,
+            (-dx * uy + dy * ux) / self.length,
+        ]
+    }
+
+    /// The table point of frame coordinates `q`.
+    pub fn from_frame(&self, q: [f64; 2]) -> [f64; 2] {
+        let [ux, uy] = self.along;
+        let (a, c) = (q[0] * self.length, q[1] * self.length);
+        [
+            self.start[0] + a * ux - c * uy,
+            self.start[1] + a * uy + c * ux,
+        ]
+    }
+}
 
 impl Constraint {
-    /// The constraint vector the robot's memory is keyed by: start (x, y), end
-    /// (x, y), obstacle centre (x, y) and radius, metres. Without an obstacle
-    /// the centre is the midpoint and the radius 0.
+    /// The constraint vector the robot's memory is keyed by, relative to the
+    /// movement as in the paper (`p = B/A`, §2.5): the obstacle centre along
+    /// and across the start→end line and its radius, each divided by the
+    /// line's length ([`LineFrame`]). Without an obstacle: the midpoint and
+    /// radius 0, `[0.5, 0, 0]`. The start and end themselves are not in it:
+    /// the memory stores its solutions in the line's frame and places them
+    /// on each constraint's own start and end.
     pub fn vector(&self) -> Vec<f64> {
-        let (c, r) = match self.obstacle {
-            Some(o) => (o.center, o.radius),
-            None => (
-                [
-                    0.5 * (self.start[0] + self.end[0]),
-                    0.5 * (self.start[1] + self.end[1]),
-                ],
-                0.0,
-            ),
+        let Some(frame) = LineFrame::new(self.start, self.end) else {
+            return vec![0.5, 0.0, 0.0];
         };
-        vec![
-            self.start[0],
-            self.start[1],
-            self.end[0],
-            self.end[1],
-            c[0],
-            c[1],
-            r,
-        ]
+        match self.obstacle {
+            Some(o) => {
+                let q = frame.to_frame(o.center);
+                vec![q[0], q[1], o.radius / frame.length()]
+            }
+            None => vec![0.5, 0.0, 0.0],
+        }
+    }
+
+    /// The frame of this constraint's start→end line (`None` only for a
+    /// constraint whose start is its end, which a scenario refuses).
+    pub fn frame(&self) -> Option<LineFrame> {
+        LineFrame::new(self.start, self.end)
     }
 }
 
@@ -500,7 +555,7 @@ mod tests {
                 ..
             }
         ));
-        assert_eq!(s.constraints[0].vector()[6], 0.0);
+        assert_eq!(s.constraints[0].vector(), vec![0.5, 0.0, 0.0]);
     }
 
     #[test]

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::perception::FourCornerMap;
 
 use super::reward::{self, ImageTask, RewardConfig, Score};
-use super::robot::{RobotError, TrialOutcome, TrialRobot};
+use super::robot::{RobotError, TrialOutcome, TrialRobot, Truth};
 
 /// One tried trajectory and how it scored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,6 +22,11 @@ pub struct Trial {
     pub refused: Option<String>,
     /// Its score.
     pub score: Score,
+    /// What really happened, where the robot knows it ([`TrialRobot::truth`]);
+    /// taken only for a trial that became the best so far. Never used by a
+    /// learner.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<Truth>,
 }
 
 /// Runs trials on a robot for one task, scores them and keeps the best.
@@ -128,6 +133,7 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
                     image: obs.image,
                     refused: None,
                     score,
+                    truth: None,
                 }
             }
             TrialOutcome::Refused { reason, .. } => Trial {
@@ -135,6 +141,7 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
                 image: Vec::new(),
                 refused: Some(reason),
                 score: Score::refused(&self.config, n),
+                truth: None,
             },
         };
         if trial.score.solved && self.first_solved.is_none() {
@@ -145,7 +152,11 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
             // A solved trial beats an unsolved one; then the reward decides.
             Some(b) => (trial.score.solved, trial.score.reward) > (b.score.solved, b.score.reward),
         };
+        let mut trial = trial;
         if better {
+            if trial.refused.is_none() {
+                trial.truth = self.robot.truth();
+            }
             self.best = Some(trial.clone());
         }
         self.history.push(trial);
