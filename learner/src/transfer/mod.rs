@@ -19,6 +19,8 @@
 //! - [`baselines`]: CMA-ES and random search over the same coefficients,
 //!   reward and trial budget.
 //! - [`scenario`]: the scenario file (constraints in order, human source).
+//! - [`scenes`]: scene sets drawn from a seed (start and end anywhere, the
+//!   obstacle on either side) for the evaluation and the demo.
 //! - [`continual`]: continual learning over a scenario's constraints and its
 //!   report.
 
@@ -33,6 +35,7 @@ pub mod qlearn;
 pub mod reward;
 pub mod robot;
 pub mod scenario;
+pub mod scenes;
 pub mod search;
 pub mod trajectory;
 pub mod tree_es;
