@@ -14,6 +14,7 @@ use mimic_learner::transfer::memory::RobotModel;
 use mimic_learner::transfer::online::OnlineOptions;
 use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
+use mimic_learner::transfer::scenes::{SceneSetOptions, draw_scene_set};
 use mimic_learner::transfer::{
     OfflineRobot, OnlineRobot, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
 };
@@ -110,20 +111,40 @@ pub struct ImageModelArgs {
 /// `transfer-eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Seeds per learner (0..N).
-    #[arg(long, value_name = "N", default_value_t = 20)]
-    pub seeds: u64,
+    /// The seeds, `A..B` (B excluded) or `A..=B`: each draws its own scene set
+    /// (with `--scenes spread`), camera noise and learner choices. Choose
+    /// settings on 1..100 and report on 1000..1020 (EVALUATION.md).
+    #[arg(long, value_name = "A..B", default_value = "1000..1020", value_parser = parse_seeds)]
+    pub seeds: SeedRange,
     /// Learners to compare, comma-separated.
     #[arg(
         long,
         value_name = "MODES",
-        default_value = "default,paper,cmaes,random",
+        default_value = "default,paper,tree-es,cmaes,random",
         value_delimiter = ','
     )]
     pub modes: Vec<Mode>,
-    /// Constraints of the built-in obstacle series.
-    #[arg(long, value_name = "K", default_value_t = 10)]
+    /// `spread`: scene sets drawn from each seed (start and end anywhere in
+    /// the workspace, at least `--min-length` apart, the obstacle on either
+    /// side, radius `--radius`); `series`: the built-in series of obstacles
+    /// between one start and one end.
+    #[arg(long, value_name = "KIND", default_value = "spread", value_parser = parse_scenes)]
+    pub scenes: SceneKind,
+    /// Constraints per scene set.
+    #[arg(long, value_name = "K", default_value_t = 8)]
     pub constraints: usize,
+    /// Smallest start-end distance of a spread scene, metres.
+    #[arg(long, value_name = "M", default_value_t = 0.22)]
+    pub min_length: f64,
+    /// Obstacle radius range of a spread scene, metres.
+    #[arg(long, value_name = "LO,HI", default_value = "0.02,0.05", value_parser = parse_xy)]
+    pub radius: [f64; 2],
+    /// Seed of the human model's SYNTHETIC demonstrations and of its fit.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub human_seed: u64,
+    /// Base seed of the camera's noise (each scene seed adds its own).
+    #[arg(long, value_name = "S", default_value_t = 0x5EED_CA3E_0000_0001)]
+    pub camera_seed: u64,
     /// Trial budget per constraint.
     #[arg(long, value_name = "N", default_value_t = 3000)]
     pub max_trials: usize,
@@ -137,6 +158,55 @@ pub struct EvalArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A range of seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct SeedRange {
+    /// First seed.
+    pub first: u64,
+    /// One past the last.
+    pub end: u64,
+}
+
+fn parse_seeds(s: &str) -> std::result::Result<SeedRange, String> {
+    let bad = || format!("`{s}` is not a seed range A..B or A..=B (e.g. 1000..1020)");
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let first: u64 = a.trim().parse().map_err(|_| bad())?;
+    let last: u64 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive {
+        last.checked_add(1).ok_or_else(bad)?
+    } else {
+        last
+    };
+    if end <= first {
+        return Err(format!("the seed range `{s}` is empty"));
+    }
+    Ok(SeedRange { first, end })
+}
+
+/// Which scenes `transfer-eval` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneKind {
+    /// Drawn from each seed.
+    Spread,
+    /// The built-in obstacle series.
+    Series,
+}
+
+fn parse_scenes(s: &str) -> std::result::Result<SceneKind, String> {
+    match s {
+        "spread" => Ok(SceneKind::Spread),
+        "series" => Ok(SceneKind::Series),
+        other => Err(format!("unknown scenes `{other}` (spread or series)")),
+    }
 }
 
 fn parse_numbers<const K: usize>(s: &str) -> std::result::Result<[f64; K], String> {
@@ -215,6 +285,21 @@ fn progress_line(event: Progress<'_>) {
                 .join(" ")
         ),
         Progress::Begin { index, name, of } => writeln!(err, "[{}/{of}] {name} ...", index + 1),
+        Progress::Recalibrated {
+            index,
+            recalibration: r,
+        } => writeln!(
+            err,
+            "[{}] the calibration no longer fits (the marker at rest is seen {:.1} px from where the map puts it, median): calibrated again; the corners moved {:.1} px{}",
+            index + 1,
+            r.residual_px,
+            r.corners_moved_px,
+            if r.corners_moved_px > 0.0 && r.residual_px > 2.0 * r.corners_moved_px {
+                " (the old map is kept: its own error, not a moved camera)"
+            } else {
+                ""
+            }
+        ),
         Progress::Done { index, report } => writeln!(
             err,
             "[{}] {} after {} trials (reward {:.2}, Hausdorff {:.1} px)",
@@ -517,11 +602,14 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
         .code(OUTPUT)
 }
 
+/// Median, 90th percentile, worst and mean of some values.
 #[derive(Debug, Clone, Serialize)]
 struct Spread {
+    n: usize,
     median: f64,
-    min: f64,
+    p90: f64,
     max: f64,
+    min: f64,
     mean: f64,
 }
 
@@ -529,19 +617,31 @@ impl Spread {
     fn of(values: &[f64]) -> Spread {
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
-        let n = v.len().max(1);
-        let median = if v.is_empty() {
-            f64::NAN
-        } else if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
+        let n = v.len();
+        // Linear interpolation between order statistics.
+        let q = |p: f64| {
+            if n == 0 {
+                return f64::NAN;
+            }
+            let x = p * (n - 1) as f64;
+            let (i, f) = (x.floor() as usize, x - x.floor());
+            if i + 1 < n {
+                v[i] + f * (v[i + 1] - v[i])
+            } else {
+                v[n - 1]
+            }
         };
         Spread {
-            median,
-            min: v.first().copied().unwrap_or(f64::NAN),
+            n,
+            median: q(0.5),
+            p90: q(0.9),
             max: v.last().copied().unwrap_or(f64::NAN),
-            mean: v.iter().sum::<f64>() / n as f64,
+            min: v.first().copied().unwrap_or(f64::NAN),
+            mean: if n == 0 {
+                f64::NAN
+            } else {
+                v.iter().sum::<f64>() / n as f64
+            },
         }
     }
 }
@@ -549,11 +649,26 @@ impl Spread {
 #[derive(Debug, Serialize)]
 struct ModeStats {
     mode: String,
-    seeds: u64,
+    seeds: SeedRange,
+    /// Trials of the first constraint of each seed (calibration included).
     first_trials: Spread,
+    /// Trials of every later constraint of every seed, pooled.
+    later_trials: Spread,
+    /// Each seed's mean over its later constraints.
     later_trials_mean: Spread,
+    /// Each seed's first / later mean.
     speedup: Spread,
-    solved_fraction: Spread,
+    /// Constraints the learner judged solved (pixels, its own test) / all.
+    solved_fraction: f64,
+    /// Constraints that pass the truth test / all.
+    truth_solved_fraction: Option<f64>,
+    /// Of the constraints the learner judged solved: the true start and end
+    /// errors, metres.
+    truth_endpoint_error_m: Spread,
+    /// Constraints whose tool touched the obstacle in 3-D.
+    contacts: usize,
+    /// How often each candidate start was used (`proposal`, `memory`, ...).
+    starts_used: std::collections::BTreeMap<String, usize>,
     trials: u64,
     seconds: f64,
     trials_per_second: f64,
@@ -561,64 +676,106 @@ struct ModeStats {
 
 /// `mimic-learner transfer-eval`.
 pub fn eval(a: &EvalArgs) -> Result<()> {
-    if a.seeds == 0 || a.constraints < 2 || a.threads == 0 || a.max_trials == 0 {
+    if a.constraints < 2 || a.threads == 0 || a.max_trials == 0 {
         return Err(usage(
-            "--seeds, --threads and --max-trials must be >= 1 and --constraints >= 2",
+            "--threads and --max-trials must be >= 1 and --constraints >= 2",
         ));
     }
     let camera = mimic_sim::Camera::new(&CameraConfig::default()).code(MODEL)?;
     let plane_z = mimic_sim::EePlane::DEFAULT.z() + SceneConfig::default().marker.offset;
-    let model = synthetic_image_model(
-        &camera,
-        plane_z,
-        &TableObstacleOptions::default(),
-        &ImageFitOptions::default(),
-    )
-    .code(MODEL)?;
-    let mut scenario = Scenario::with_model(model, obstacle_series(a.constraints));
-    scenario.max_trials = a.max_trials;
-    scenario.reward.similarity = a.similarity;
+    let table = TableObstacleOptions {
+        seed: a.human_seed,
+        ..TableObstacleOptions::default()
+    };
+    let fit = ImageFitOptions {
+        seed: a.human_seed,
+        ..ImageFitOptions::default()
+    };
+    let model = synthetic_image_model(&camera, plane_z, &table, &fit).code(MODEL)?;
+    let workspace = SceneConfig::default().workspace;
+    let options = SceneSetOptions {
+        constraints: a.constraints,
+        min_length_m: a.min_length,
+        radius_m: a.radius,
+        ..SceneSetOptions::default()
+    };
+    options
+        .validate()
+        .map_err(|e| usage(format!("--min-length / --radius: {e}")))?;
+    let scenario_of = |seed: u64| -> std::result::Result<Scenario, String> {
+        let constraints = match a.scenes {
+            SceneKind::Spread => {
+                draw_scene_set(seed, &workspace, &options).map_err(|e| e.to_string())?
+            }
+            SceneKind::Series => obstacle_series(a.constraints),
+        };
+        let mut scenario = Scenario::with_model(model.clone(), constraints);
+        scenario.max_trials = a.max_trials;
+        scenario.reward.similarity = a.similarity;
+        Ok(scenario)
+    };
+    let seeds: Vec<u64> = (a.seeds.first..a.seeds.end).collect();
     let mut all = Vec::new();
     for &mode in &a.modes {
         let started = Instant::now();
-        let seeds: Vec<u64> = (0..a.seeds).collect();
-        let chunk = seeds.len().div_ceil(a.threads);
-        let results: Vec<std::result::Result<Report, String>> = std::thread::scope(|s| {
-            let handles: Vec<_> = seeds
-                .chunks(chunk)
-                .map(|part| {
-                    let scenario = &scenario;
-                    s.spawn(move || {
-                        part.iter()
-                            .map(|&seed| {
-                                let mut robot =
-                                    OfflineRobot::with_defaults(None).map_err(|e| e.to_string())?;
-                                let ws = robot.scene_config().workspace;
-                                continual::run(
-                                    &mut robot,
-                                    scenario,
-                                    &ws,
-                                    &RunOptions { mode, seed },
-                                    None,
-                                    &mut |_| {},
-                                )
-                                .map(|o| o.report)
-                                .map_err(|e| e.to_string())
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| {
-                    h.join()
-                        .unwrap_or_else(|_| vec![Err("a worker panicked".into())])
-                })
-                .collect()
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results = std::sync::Mutex::new(Vec::new());
+        std::thread::scope(|s| {
+            for _ in 0..a.threads.min(seeds.len()) {
+                s.spawn(|| {
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&seed) = seeds.get(i) else { break };
+                        let r = scenario_of(seed).and_then(|scenario| {
+                            let camera = CameraConfig {
+                                seed: a.camera_seed.wrapping_add(seed),
+                                ..CameraConfig::default()
+                            };
+                            let scene = SceneConfig::default();
+                            let spec = TrajectorySpec::new(scene.workspace.centre());
+                            let mut robot =
+                                OfflineRobot::new(spec, &SimConfig::default(), &scene, &camera)
+                                    .map_err(|e| e.to_string())?;
+                            continual::run(
+                                &mut robot,
+                                &scenario,
+                                &scene.workspace,
+                                &RunOptions { mode, seed },
+                                None,
+                                &mut |_| {},
+                            )
+                            .map(|o| o.report)
+                            .map_err(|e| format!("seed {seed}: {e}"))
+                        });
+                        if !a.json
+                            && let Ok(report) = &r
+                        {
+                            let s = &report.summary;
+                            eprintln!(
+                                "{:>8} seed {seed}: trials {:?}, solved {:.0} %, truth {}",
+                                mode.name(),
+                                report
+                                    .constraints
+                                    .iter()
+                                    .map(|c| c.trials)
+                                    .collect::<Vec<_>>(),
+                                100.0 * s.solved_fraction,
+                                s.truth_solved_fraction
+                                    .map_or("-".into(), |f| format!("{:.0} %", 100.0 * f))
+                            );
+                        }
+                        if let Ok(mut v) = results.lock() {
+                            v.push((i, r));
+                        }
+                    }
+                });
+            }
         });
+        let mut results = results.into_inner().unwrap_or_default();
+        results.sort_by_key(|(i, _)| *i);
         let reports: Vec<Report> = results
             .into_iter()
+            .map(|(_, r)| r)
             .collect::<std::result::Result<_, _>>()
             .map_err(|e| anyhow!("{e}"))
             .code(MODEL)?;
@@ -626,34 +783,78 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         let pick = |f: &dyn Fn(&Report) -> Option<f64>| {
             Spread::of(&reports.iter().filter_map(f).collect::<Vec<_>>())
         };
+        let every: Vec<&continual::ConstraintReport> =
+            reports.iter().flat_map(|r| &r.constraints).collect();
+        let later: Vec<f64> = reports
+            .iter()
+            .flat_map(|r| r.constraints.iter().skip(1).map(|c| c.trials as f64))
+            .collect();
+        let truths: Vec<bool> = every
+            .iter()
+            .filter_map(|c| c.truth.map(|t| t.solved))
+            .collect();
+        let mut starts_used = std::collections::BTreeMap::new();
+        for c in &every {
+            let key = c
+                .start
+                .used
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .to_owned();
+            *starts_used.entry(key).or_insert(0) += 1;
+        }
         let trials: u64 = reports.iter().map(|r| r.summary.total_trials).sum();
         let stats = ModeStats {
             mode: mode.name().into(),
             seeds: a.seeds,
             first_trials: pick(&|r| Some(r.summary.first_trials as f64)),
+            later_trials: Spread::of(&later),
             later_trials_mean: pick(&|r| r.summary.later_trials_mean),
             speedup: pick(&|r| r.summary.speedup),
-            solved_fraction: pick(&|r| Some(r.summary.solved_fraction)),
+            solved_fraction: every.iter().filter(|c| c.solved).count() as f64
+                / every.len().max(1) as f64,
+            truth_solved_fraction: (truths.len() == every.len() && !every.is_empty())
+                .then(|| truths.iter().filter(|&&t| t).count() as f64 / every.len() as f64),
+            truth_endpoint_error_m: Spread::of(
+                &every
+                    .iter()
+                    .filter(|c| c.solved)
+                    .filter_map(|c| c.truth.map(|t| t.start_error_m.max(t.end_error_m)))
+                    .collect::<Vec<_>>(),
+            ),
+            contacts: every
+                .iter()
+                .filter(|c| c.truth.and_then(|t| t.clearance_m).is_some_and(|m| m < 0.0))
+                .count(),
+            starts_used,
             trials,
             seconds,
             trials_per_second: trials as f64 / seconds.max(1e-9),
         };
         if !a.json {
+            let f = &stats.first_trials;
+            let l = &stats.later_trials;
             eprintln!(
-                "{:>8}: first {:.0} (median; {:.0}-{:.0}), later {:.1} (median of per-seed means; {:.1}-{:.1}), speed-up {:.1}x, solved {:.0} % (worst seed {:.0} %), {} trials in {:.1} s = {:.0} trials/s",
+                "{:>8}: first {:.0} median, {:.0} p90, {:.0} max (mean {:.1}); later {:.1} median, {:.1} p90, {:.0} max (mean {:.2}); solved {:.1} %, truth {}; worst true endpoint error of a solved one {:.1} mm; {} contacts; starts {:?}; {} trials in {:.1} s",
                 stats.mode,
-                stats.first_trials.median,
-                stats.first_trials.min,
-                stats.first_trials.max,
-                stats.later_trials_mean.median,
-                stats.later_trials_mean.min,
-                stats.later_trials_mean.max,
-                stats.speedup.median,
-                100.0 * stats.solved_fraction.mean,
-                100.0 * stats.solved_fraction.min,
+                f.median,
+                f.p90,
+                f.max,
+                f.mean,
+                l.median,
+                l.p90,
+                l.max,
+                l.mean,
+                100.0 * stats.solved_fraction,
+                stats
+                    .truth_solved_fraction
+                    .map_or("-".into(), |t| format!("{:.1} %", 100.0 * t)),
+                1000.0 * stats.truth_endpoint_error_m.max,
+                stats.contacts,
+                stats.starts_used,
                 stats.trials,
                 stats.seconds,
-                stats.trials_per_second
             );
         }
         all.push(stats);

@@ -200,6 +200,26 @@ pub struct ConstraintReport {
     /// The truth of the best trial, from the simulator (`null` where the
     /// robot cannot know it, e.g. a real arm).
     pub truth: Option<TruthReport>,
+    /// Set when the robot found that its calibration no longer fits and
+    /// calibrated again during this constraint (its trials include the 4
+    /// calibration moves and the search before them).
+    pub recalibration: Option<Recalibration>,
+}
+
+/// The robot noticed that its four-corner map no longer fits what the camera
+/// shows, and calibrated again.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Recalibration {
+    /// The median distance, over the constraint's trials, between where the
+    /// camera saw the marker with the arm at rest at the first way point and
+    /// where the old map put that point, pixels.
+    pub residual_px: f64,
+    /// How far the workspace corners moved in the image between the old and
+    /// the new calibration, pixels (small: the map's own error, the old map
+    /// is kept; large: the camera moved, the new one is used).
+    pub corners_moved_px: f64,
+    /// Trials of this constraint before the recalibration.
+    pub after_trials: usize,
 }
 
 /// A candidate start of a constraint's search, scored before any trial.
@@ -316,6 +336,13 @@ pub enum Progress<'a> {
         name: &'a str,
         /// Constraints in all.
         of: usize,
+    },
+    /// The calibration no longer fitted and the robot calibrated again.
+    Recalibrated {
+        /// The constraint's index.
+        index: usize,
+        /// What was found.
+        recalibration: &'a Recalibration,
     },
     /// A constraint is done.
     Done {
@@ -465,7 +492,33 @@ fn constraint_report(
         clearance_px: constraint.obstacle.map(|_| s.clearance_px),
         start,
         truth,
+        recalibration: None,
     }
+}
+
+/// The median, over `trials`, of the distance between where the camera saw
+/// the marker at the first way point (the arm at rest there after the
+/// approach) and where `map` puts the commanded point: how well the robot's
+/// calibration still fits (`None` without such a trial).
+fn rest_residual(
+    spec: &super::TrajectorySpec,
+    map: &FourCornerMap,
+    trials: &[Trial],
+) -> Option<f64> {
+    let mut d: Vec<f64> = trials
+        .iter()
+        .filter(|t| t.refused.is_none())
+        .filter_map(|t| {
+            let seen = t.image.first().copied().flatten()?;
+            let at = map.to_image(*spec.decode(&t.theta).first()?)?;
+            Some((seen[0] - at[0]).hypot(seen[1] - at[1]))
+        })
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
 }
 
 /// The success test of `constraint` for the learner: `config` with the
@@ -710,7 +763,6 @@ pub fn run<R: TrialRobot + ?Sized>(
             )
         }
     };
-    let map = model.map;
     let mut learner = AnyLearner::new(options.mode, scenario);
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut reports = Vec::with_capacity(scenario.constraints.len());
@@ -721,46 +773,92 @@ pub fn run<R: TrialRobot + ?Sized>(
             name: &constraint.name,
             of: scenario.constraints.len(),
         });
-        let task = image_task(scenario, constraint, &map, spec.waypoints)?;
         robot.set_obstacles(constraint.obstacle.as_slice())?;
         let c = constraint.vector();
-        let config = local_reward(&scenario.reward, &map, constraint);
-        let (start, choice, hint) = choose_start(
-            options.mode,
-            &scenario.engineered,
-            &spec,
-            &map,
-            &task,
-            &config,
-            &model,
-            constraint,
-        );
-        let warm_start = !matches!(choice.used.as_str(), "null" | "proposal");
-        learner.prepare(&Context {
-            constraint: c.clone(),
-            map,
-            hint,
-        });
-        let mut eval = Evaluator::new(&mut *robot, &task, config, scenario.max_trials);
-        let result = search::solve(&mut learner, &mut eval, &start, &mut rng)?;
-        let Some(result) = result else {
-            return Err(TransferError::Robot(RobotError::Other(format!(
-                "constraint {}: no trial could be made (max_trials = {})",
-                constraint.name, scenario.max_trials
-            ))));
+        let mut spent = 0_usize;
+        let mut recalibration: Option<Recalibration> = None;
+        let (task, config, choice, warm_start, result) = loop {
+            let map = model.map;
+            let task = image_task(scenario, constraint, &map, spec.waypoints)?;
+            let config = local_reward(&scenario.reward, &map, constraint);
+            let (start, choice, hint) = choose_start(
+                options.mode,
+                &scenario.engineered,
+                &spec,
+                &map,
+                &task,
+                &config,
+                &model,
+                constraint,
+            );
+            let warm_start = !matches!(choice.used.as_str(), "null" | "proposal");
+            learner.prepare(&Context {
+                constraint: c.clone(),
+                map,
+                hint,
+            });
+            let budget = scenario.max_trials.saturating_sub(spent).max(1);
+            let mut eval = Evaluator::new(&mut *robot, &task, config, budget);
+            let result = search::solve(&mut learner, &mut eval, &start, &mut rng)?;
+            let residual = rest_residual(&spec, &map, &eval.history);
+            let used = eval.used();
+            let Some(result) = result else {
+                return Err(TransferError::Robot(RobotError::Other(format!(
+                    "constraint {}: no trial could be made (max_trials = {})",
+                    constraint.name, scenario.max_trials
+                ))));
+            };
+            // The map no longer fits what the camera shows where the arm is
+            // at rest: recalibrate once and search again with the new map.
+            let threshold = scenario.reward.recalibrate_above_px;
+            if recalibration.is_none()
+                && residual.is_some_and(|r| r > threshold)
+                && spent + used + 4 < scenario.max_trials
+            {
+                let old = model.map;
+                let new = calibrate(robot, workspace)?;
+                let moved = old
+                    .image_corners()
+                    .iter()
+                    .zip(new.image_corners())
+                    .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+                    .fold(0.0, f64::max);
+                let event = Recalibration {
+                    residual_px: residual.unwrap_or(f64::NAN),
+                    corners_moved_px: moved,
+                    after_trials: spent + used,
+                };
+                progress(Progress::Recalibrated {
+                    index,
+                    recalibration: &event,
+                });
+                spent += used + 4;
+                recalibration = Some(event);
+                if moved > threshold / 2.0 {
+                    model.recalibrated(new);
+                    continue;
+                }
+                // The corners are where they were: the map's own error, not
+                // a moved camera; keep this search's result.
+                spent -= used;
+                break (task, config, choice, warm_start, result);
+            }
+            break (task, config, choice, warm_start, result);
         };
+        let map = model.map;
         let extra = if index == 0 { calibration_trials } else { 0 };
         let truth = truth_report(&*robot, constraint, &task, &result.best, &config);
-        let report = constraint_report(
+        let mut report = constraint_report(
             constraint,
             &map,
             &result.best,
-            result.trials + extra,
+            result.trials + extra + spent,
             result.solved,
             warm_start,
             choice,
             truth,
         );
+        report.recalibration = recalibration;
         if result.solved {
             let jacobian = match &learner {
                 AnyLearner::Default(l) => l.last_jacobian(),

@@ -264,6 +264,18 @@ impl RobotModel {
         })
     }
 
+    /// Takes `map` as the robot's calibration after the camera moved. The
+    /// remembered coefficients stay valid (they are table coordinates), but
+    /// what each solution saw (its image path and Jacobian) was seen by the
+    /// old camera: it is dropped, so no hint comes from it.
+    pub fn recalibrated(&mut self, map: FourCornerMap) {
+        self.map = map;
+        for s in &mut self.solutions {
+            s.jacobian = None;
+            s.image.iter_mut().for_each(|p| *p = [f64::NAN; 2]);
+        }
+    }
+
     /// Units in the DCS.
     pub fn units(&self) -> usize {
         self.dcs.as_ref().map_or(0, Dcs::len)

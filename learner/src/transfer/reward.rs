@@ -93,6 +93,12 @@ pub struct RewardConfig {
     /// of table, 3 px does not pass a 15 mm miss. Default 0.004 (below the
     /// truth test's 5 mm, leaving room for the map's own error).
     pub endpoint_tolerance_m: f64,
+    /// The robot calibrates again when the median distance, over a
+    /// constraint's trials, between where it saw the marker at rest at the
+    /// first way point and where its four-corner map puts that point exceeds
+    /// this, pixels. Default 3 (the default camera's map error at rest is
+    /// well under 1 px).
+    pub recalibrate_above_px: f64,
     /// The truth test (judged on the simulator's true flange path, never
     /// seen by the learner): start and end each within this, metres.
     /// Default 0.005.
@@ -116,6 +122,7 @@ impl Default for RewardConfig {
             hausdorff_tolerance_px: 8.0,
             endpoint_tolerance_m: 0.004,
             truth_endpoint_tolerance_m: 0.005,
+            recalibrate_above_px: 3.0,
             obstacle_margin_px: 2.0,
         }
     }

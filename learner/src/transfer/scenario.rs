@@ -373,7 +373,11 @@ impl Scenario {
                         Some(u) => u,
                         None => guess_unit(&path),
                     };
-                    sources.push(HumanSource::from_csv_file(&path, unit).map_err(human_err)?);
+                    let source = HumanSource::from_csv_file(&path, unit).map_err(human_err)?;
+                    if let HumanSource::Csv { demos, .. } = &source {
+                        check_csv_demo(demos, c.human_demo, csv).map_err(here)?;
+                    }
+                    sources.push(source);
                     (sources.len() - 1, c.human_demo)
                 }
                 (None, Some(s)) => {
@@ -433,6 +437,62 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// Checks, before any trial, that the CSV demo a constraint imitates exists
+/// and has at least 3 distinct points (a shape to imitate, with a start and
+/// an end that differ).
+fn check_csv_demo(
+    demos: &[crate::demos::PointDemo],
+    index: Option<usize>,
+    file: &str,
+) -> Result<(), String> {
+    let k = match (index, demos.len()) {
+        (Some(k), _) => k,
+        (None, 1) => 0,
+        (None, n) => {
+            return Err(format!(
+                "human_csv = \"{file}\" holds {n} demos; say which with human_demo = <0-based index>"
+            ));
+        }
+    };
+    let d = demos.get(k).ok_or_else(|| {
+        format!(
+            "human_demo = {k}, but human_csv = \"{file}\" holds {} demos",
+            demos.len()
+        )
+    })?;
+    let extent = d
+        .points
+        .iter()
+        .flat_map(|p| [p.x.abs(), p.y.abs()])
+        .fold(0.0_f64, f64::max)
+        .max(1.0);
+    let mut distinct: Vec<[f64; 2]> = Vec::new();
+    for p in &d.points {
+        let q = [p.x, p.y];
+        if !distinct
+            .iter()
+            .any(|r| (r[0] - q[0]).hypot(r[1] - q[1]) <= 1e-9 * extent)
+        {
+            distinct.push(q);
+        }
+    }
+    if distinct.len() < 3 {
+        return Err(format!(
+            "human_csv = \"{file}\" demo `{}` has {} distinct point(s); a human path needs at least 3",
+            d.id,
+            distinct.len()
+        ));
+    }
+    let (first, last) = (d.points[0], d.points[d.points.len() - 1]);
+    if (first.x - last.x).hypot(first.y - last.y) <= 1e-9 * extent {
+        return Err(format!(
+            "human_csv = \"{file}\" demo `{}` starts where it ends; it cannot be placed on the constraint's start and end",
+            d.id
+        ));
+    }
+    Ok(())
 }
 
 /// `px` if the CSV header names `u` and `v` columns, else `m`.
@@ -562,6 +622,11 @@ mod tests {
     fn bad_scenarios_name_what_is_wrong() {
         let d = tmp("bad");
         write(&d, "h.csv", CSV);
+        write(
+            &d,
+            "two.csv",
+            "demo,t,u,v\n0,0.0,100,100\n0,0.5,100,100\n0,1.0,200,140\n",
+        );
         let cases = [
             ("", "no [[constraint]]"),
             (
@@ -587,6 +652,18 @@ mod tests {
             (
                 "[[constraint]]\nstart = [0.5, -0.2]\nend = [0.7, 0.2]\nhuman_csv = \"h.csv\"\nobstacle = { center = [0.6, 0.0], radius = -1 }\n",
                 "radius",
+            ),
+            (
+                "[[constraint]]\nstart = [0.5, -0.2]\nend = [0.5, -0.2]\nhuman_csv = \"h.csv\"\n",
+                "(constraint 0): start and end are less than 1 cm apart",
+            ),
+            (
+                "[[constraint]]\nstart = [0.5, -0.2]\nend = [0.7, 0.2]\nhuman_csv = \"two.csv\"\n",
+                "(constraint 0): human_csv = \"two.csv\" demo `0` has 2 distinct point(s)",
+            ),
+            (
+                "[[constraint]]\nstart = [0.5, -0.2]\nend = [0.7, 0.2]\nhuman_csv = \"h.csv\"\nhuman_demo = 3\n",
+                "human_demo = 3, but",
             ),
             (
                 "max_trials = 0\n[[constraint]]\nstart = [0.5, -0.2]\nend = [0.7, 0.2]\nhuman_csv = \"h.csv\"\n",
