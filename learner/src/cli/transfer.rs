@@ -9,12 +9,13 @@ use anyhow::anyhow;
 use clap::Args;
 use mimic_learner::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOptions, TransferError};
+use mimic_learner::transfer::human::{CsvUnit, HumanSource};
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::memory::RobotModel;
 use mimic_learner::transfer::online::OnlineOptions;
 use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
-use mimic_learner::transfer::scenes::{SceneSetOptions, draw_scene_set};
+use mimic_learner::transfer::scenes::{SceneSetOptions, draw_scene_set, shape_set};
 use mimic_learner::transfer::{
     OfflineRobot, OnlineRobot, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
 };
@@ -127,7 +128,9 @@ pub struct EvalArgs {
     /// `spread`: scene sets drawn from each seed (start and end anywhere in
     /// the workspace, at least `--min-length` apart, the obstacle on either
     /// side, radius `--radius`); `series`: the built-in series of obstacles
-    /// between one start and one end.
+    /// between one start and one end; `shapes`: handwriting-like human paths
+    /// (8 shapes) between start and end drawn from each seed, start and end
+    /// constraints only (the paper's Fig. 13).
     #[arg(long, value_name = "KIND", default_value = "spread", value_parser = parse_scenes)]
     pub scenes: SceneKind,
     /// Constraints per scene set.
@@ -197,6 +200,9 @@ fn parse_seeds(s: &str) -> std::result::Result<SeedRange, String> {
 pub enum SceneKind {
     /// Drawn from each seed.
     Spread,
+    /// Handwriting-like human paths between start and end drawn from each
+    /// seed, start and end constraints only (the paper's Fig. 13).
+    Shapes,
     /// The built-in obstacle series.
     Series,
 }
@@ -205,7 +211,10 @@ fn parse_scenes(s: &str) -> std::result::Result<SceneKind, String> {
     match s {
         "spread" => Ok(SceneKind::Spread),
         "series" => Ok(SceneKind::Series),
-        other => Err(format!("unknown scenes `{other}` (spread or series)")),
+        "shapes" => Ok(SceneKind::Shapes),
+        other => Err(format!(
+            "unknown scenes `{other}` (spread, series or shapes)"
+        )),
     }
 }
 
@@ -229,8 +238,9 @@ fn parse_similarity(s: &str) -> std::result::Result<Similarity, String> {
     match s {
         "aligned" => Ok(Similarity::Aligned),
         "hausdorff" => Ok(Similarity::Hausdorff),
+        "shape" => Ok(Similarity::Shape),
         other => Err(format!(
-            "unknown similarity `{other}` (aligned or hausdorff)"
+            "unknown similarity `{other}` (aligned, hausdorff or shape)"
         )),
     }
 }
@@ -703,13 +713,28 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         .validate()
         .map_err(|e| usage(format!("--min-length / --radius: {e}")))?;
     let scenario_of = |seed: u64| -> std::result::Result<Scenario, String> {
-        let constraints = match a.scenes {
-            SceneKind::Spread => {
-                draw_scene_set(seed, &workspace, &options).map_err(|e| e.to_string())?
+        let mut scenario = match a.scenes {
+            SceneKind::Spread => Scenario::with_model(
+                model.clone(),
+                draw_scene_set(seed, &workspace, &options).map_err(|e| e.to_string())?,
+            ),
+            SceneKind::Series => {
+                Scenario::with_model(model.clone(), obstacle_series(a.constraints))
             }
-            SceneKind::Series => obstacle_series(a.constraints),
+            SceneKind::Shapes => {
+                let (constraints, demos) = shape_set(seed, &workspace, a.constraints, a.min_length)
+                    .map_err(|e| e.to_string())?;
+                let sources = demos
+                    .into_iter()
+                    .map(|d| HumanSource::Csv {
+                        file: format!("(built-in {})", d.id),
+                        demos: vec![d],
+                        unit: CsvUnit::Metres,
+                    })
+                    .collect();
+                Scenario::with_sources(sources, constraints)
+            }
         };
-        let mut scenario = Scenario::with_model(model.clone(), constraints);
         scenario.max_trials = a.max_trials;
         scenario.reward.similarity = a.similarity;
         Ok(scenario)

@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use crate::perception::FourCornerMap;
 
 use super::TrajectorySpec;
-use super::reward::ImageTask;
+use super::reward::{self, ImageTask, Similarity};
 use super::robot::{RobotError, TrialRobot};
 use super::search::{Context, Evaluator, Hint, Learner, TreeNode, robot_error};
 
@@ -153,12 +153,20 @@ fn gauss_newton_step(
     v: &[Option<[f64; 2]>],
     j: &DMatrix<f64>,
     lambda: f64,
+    retime: bool,
 ) -> Option<DVector<f64>> {
     let n = task.human.len();
     let dim = j.ncols();
     let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new(); // (row, residual, weight)
     let row = |r: usize| (0..dim).map(|c| j[(r, c)]).collect::<Vec<f64>>();
-    for (i, (vi, ui)) in v.iter().zip(&task.human).enumerate() {
+    // Under the timing-free shape similarity the targets are the human
+    // path's points at the robot path's own fractions of length.
+    let seen: Option<Vec<[f64; 2]>> = v.iter().copied().collect();
+    let targets = match (retime, seen) {
+        (true, Some(seen)) => reward::at_arc_fractions(&task.human, &reward::arc_fractions(&seen)),
+        _ => task.human.clone(),
+    };
+    for (i, (vi, ui)) in v.iter().zip(&targets).enumerate() {
         let Some(vi) = vi else { continue };
         let mut w = 1.0;
         let mut target = *ui;
@@ -248,7 +256,7 @@ pub fn map_proposal(
     for _ in 0..5 {
         let v = map_image(spec, map, &theta);
         let j = map_jacobian(spec, map, &theta);
-        let delta = gauss_newton_step(config, task, &v, &j, 1e-9)?;
+        let delta = gauss_newton_step(config, task, &v, &j, 1e-9, false)?;
         for (t, d) in theta.iter_mut().zip(delta.iter()) {
             *t += d;
         }
@@ -278,7 +286,7 @@ pub fn hint_proposal(config: &EngineeredConfig, task: &ImageTask, hint: &Hint) -
             .enumerate()
             .map(|(i, p)| Some([p[0] + shift[2 * i], p[1] + shift[2 * i + 1]]))
             .collect();
-        let delta = gauss_newton_step(config, task, &v, &j, 1e-9)?;
+        let delta = gauss_newton_step(config, task, &v, &j, 1e-9, false)?;
         theta += &delta;
         if delta.norm() < 1e-7 {
             break;
@@ -348,7 +356,14 @@ impl Learner for JacobianLearner {
         while !eval.solved() {
             let usable = best_image.len() == spec.waypoints;
             let step = if usable && failures < config.failures_before_random {
-                gauss_newton_step(&config, &task, &best_image, &j, lambda)
+                gauss_newton_step(
+                    &config,
+                    &task,
+                    &best_image,
+                    &j,
+                    lambda,
+                    eval.config().similarity == Similarity::Shape,
+                )
             } else {
                 None
             };

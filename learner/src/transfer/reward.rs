@@ -5,11 +5,13 @@
 //! - `f1`, shape similarity. The paper uses the Hausdorff distance. It ignores
 //!   the order of the way points (a path that loops or zig-zags over the human
 //!   curve scores well) and so traps a search; it is kept as the reported
-//!   figure and in the success test. The search uses, by default, the
-//!   time-aligned mean point distance, each term robustly smoothed
-//!   (`sqrt(d² + s²) - s`, quadratic near zero, linear far away):
-//!   [`Similarity::Aligned`]. [`Similarity::Hausdorff`] searches on the
-//!   paper's measure.
+//!   figure and in the success test. The search uses, by default, an
+//!   order-preserving but timing-free distance: each robot way point against
+//!   the human path's point at the same fraction of the path's length, each
+//!   term robustly smoothed (`sqrt(d² + s²) - s`, quadratic near zero, linear
+//!   far away): [`Similarity::Shape`]. [`Similarity::Aligned`] compares way
+//!   point `i` with the human's point `i` in time; [`Similarity::Hausdorff`]
+//!   searches on the paper's measure.
 //! - `f2`, constraint satisfaction: the distances of the start and the end
 //!   point from the constraint's start and end (smoothed at the endpoint
 //!   tolerance), and the depth by which the path enters the obstacle circle
@@ -47,11 +49,59 @@ pub struct ImageTask {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Similarity {
-    /// Time-aligned mean robust point distance (default).
-    #[default]
+    /// Time-aligned mean robust point distance: way point `i` against the
+    /// human's point `i`.
     Aligned,
     /// The symmetric Hausdorff distance of the two polylines (the paper's).
     Hausdorff,
+    /// Shape without timing (default): the mean robust distance of each robot way
+    /// point from the human path's point at the same fraction of the path's
+    /// length (both in order, so loops and zig-zags still cost, but the
+    /// robot may take its own timing along the shape, as the Hausdorff
+    /// success test allows).
+    #[default]
+    Shape,
+}
+
+/// The cumulative fractions of `path`'s length at its points (0 first, 1
+/// last; all 0 for a path of no length).
+pub fn arc_fractions(path: &[[f64; 2]]) -> Vec<f64> {
+    let mut acc = Vec::with_capacity(path.len());
+    let mut total = 0.0;
+    for (i, p) in path.iter().enumerate() {
+        if i > 0 {
+            total += dist(path[i - 1], *p);
+        }
+        acc.push(total);
+    }
+    if total > 0.0 {
+        acc.iter_mut().for_each(|a| *a /= total);
+    }
+    acc
+}
+
+/// The points of `path` at the fractions `at` of its length (each in 0..=1).
+pub fn at_arc_fractions(path: &[[f64; 2]], at: &[f64]) -> Vec<[f64; 2]> {
+    let f = arc_fractions(path);
+    at.iter()
+        .map(|&x| {
+            let x = x.clamp(0.0, 1.0);
+            let k = f.partition_point(|&y| y < x).clamp(1, f.len().max(2) - 1);
+            match (path.get(k - 1), path.get(k)) {
+                (Some(a), Some(b)) => {
+                    let span = f[k] - f[k - 1];
+                    let t = if span > 0.0 {
+                        (x - f[k - 1]) / span
+                    } else {
+                        0.0
+                    };
+                    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+                }
+                (Some(a), None) => *a,
+                _ => [f64::NAN; 2],
+            }
+        })
+        .collect()
 }
 
 /// Weights and tolerances of the reward and of the success test.
@@ -66,7 +116,12 @@ pub struct RewardConfig {
     /// endpoint directions are 20 times stiffer than the shape's and the
     /// scalar-reward searches crawl along the valley).
     pub constraint_weight: f64,
-    /// The similarity the search uses. Default aligned.
+    /// The similarity the search uses. Default shape (measured on tuning
+    /// seeds 1-10 of `transfer-eval --scenes shapes`, default learner: with
+    /// aligned 82.5 % of handwriting-like shapes solved within 1000 trials,
+    /// the time-aligned targets asking a timing the 5 + 5 coefficients cannot
+    /// follow; with shape 100 %, later constraints 1.7 trials on average; on
+    /// the obstacle scenes of seeds 1-10 the two are equal).
     pub similarity: Similarity,
     /// Smoothing scale `s` of the aligned distance, pixels: quadratic below
     /// it, linear above. Default 10 (measured: at 1, an L1-like sum of
@@ -273,6 +328,15 @@ pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardCon
     let hausdorff_px = hausdorff(&task.human, &seen);
     let shape_px = match config.similarity {
         Similarity::Aligned => aligned,
+        Similarity::Shape if unseen == 0 => {
+            let targets = at_arc_fractions(&task.human, &arc_fractions(&seen));
+            seen.iter()
+                .zip(&targets)
+                .map(|(v, u)| robust(dist(*v, *u)))
+                .sum::<f64>()
+                / n as f64
+        }
+        Similarity::Shape => aligned,
         Similarity::Hausdorff => hausdorff_px + config.unseen_px * unseen as f64 / n as f64,
     };
     let start_error_px = observed[0].map_or(f64::INFINITY, |p| dist(p, task.start));

@@ -562,6 +562,12 @@ impl Scenario {
     /// A scenario of `constraints` whose human trajectories all come from
     /// `model` (source 0), with default settings otherwise.
     pub fn with_model(model: crate::model::HumanModel, constraints: Vec<Constraint>) -> Self {
+        Self::with_sources(vec![HumanSource::Model(Box::new(model))], constraints)
+    }
+
+    /// A scenario of `constraints` over the human `sources` they refer to
+    /// ([`Constraint::source`]), with default settings otherwise.
+    pub fn with_sources(sources: Vec<HumanSource>, constraints: Vec<Constraint>) -> Self {
         Self {
             file: "(built in)".into(),
             reward: RewardConfig::default(),
@@ -573,7 +579,7 @@ impl Scenario {
             scene: None,
             camera: None,
             constraints,
-            sources: vec![HumanSource::Model(Box::new(model))],
+            sources,
         }
     }
 }

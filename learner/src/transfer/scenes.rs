@@ -232,6 +232,113 @@ pub fn draw_scene_set(
     Ok(out)
 }
 
+/// The shapes of [`shape_set`]: handwriting-like paths in the frame of the
+/// start→end line (along, across, over the line's length, `s` from 0 to 1),
+/// as in the paper's Fig. 13 (a 2-D human path with start and end
+/// constraints only). Each needs at most the 5 lowest DCT frequencies per
+/// axis (the paper's 5 + 5 coefficients) to be drawn within the Hausdorff
+/// tolerance, so each is within reach of the robot's representation; which
+/// need more is measured in EVALUATION.md.
+pub const SHAPES: [&str; 8] = [
+    "bow", "s-curve", "wave", "arc", "curl", "hook", "dip", "swash",
+];
+
+/// Point `s` in 0..=1 of shape `k` of [`SHAPES`], in the line's frame.
+fn shape_point(k: usize, s: f64) -> [f64; 2] {
+    use std::f64::consts::PI;
+    match k % SHAPES.len() {
+        0 => [s, 0.25 * (PI * s).sin()],
+        1 => [s, 0.18 * (2.0 * PI * s).sin()],
+        2 => [s, 0.1 * (3.0 * PI * s).sin()],
+        3 => [0.5 - 0.5 * (PI * s).cos(), 0.35 * (PI * s).sin()],
+        4 => [
+            s - 0.12 * (2.0 * PI * s).sin(),
+            0.16 * (1.0 - (2.0 * PI * s).cos()),
+        ],
+        5 => [s + 0.12 * (PI * s).sin(), -0.22 * (PI * s * s).sin()],
+        6 => [s, -0.2 * (PI * s).sin().powi(3)],
+        _ => [s, 0.15 * (PI * s).sin() + 0.08 * (3.0 * PI * s).sin()],
+    }
+}
+
+/// A set of `count` shape-imitation constraints (start and end only, no
+/// obstacle), each with its human path: shape `k % 8` of [`SHAPES`] drawn
+/// between a start and end drawn from `seed` as in [`draw_scene_set`]
+/// (anywhere in the workspace, at least `min_length_m` apart, with room for
+/// the shape's bulge), timed by a minimum-jerk profile over 2 s and sampled
+/// at 60 Hz: the paths as a person's hand would be tracked, in table metres.
+/// Constraint `k` has human source `k` (one path each).
+pub fn shape_set(
+    seed: u64,
+    workspace: &Workspace,
+    count: usize,
+    min_length_m: f64,
+) -> Result<(Vec<Constraint>, Vec<crate::demos::PointDemo>), SceneSetError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5A_A9E5);
+    let xs = workspace.corners.map(|p| p[0]);
+    let ys = workspace.corners.map(|p| p[1]);
+    let lo = |v: [f64; 4]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = |v: [f64; 4]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (bx, by) = ([lo(xs), hi(xs)], [lo(ys), hi(ys)]);
+    let samples = 121;
+    let mut constraints = Vec::with_capacity(count);
+    let mut demos = Vec::with_capacity(count);
+    let mut draws = 0;
+    while constraints.len() < count {
+        draws += 1;
+        if draws > MAX_DRAWS {
+            return Err(SceneSetError(format!(
+                "{draws} draws gave {} of {count} shapes in the workspace {:?}",
+                constraints.len(),
+                workspace.corners
+            )));
+        }
+        let k = constraints.len();
+        let start = [uniform(&mut rng, bx), uniform(&mut rng, by)];
+        let end = [uniform(&mut rng, bx), uniform(&mut rng, by)];
+        let Some(frame) = LineFrame::new(start, end) else {
+            continue;
+        };
+        if frame.length() < min_length_m {
+            continue;
+        }
+        let points: Vec<[f64; 2]> = (0..samples)
+            .map(|i| {
+                let tau = i as f64 / (samples - 1) as f64;
+                let s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+                frame.from_frame(shape_point(k, s))
+            })
+            .collect();
+        if !points.iter().all(|&p| inside(workspace, p, 0.015)) {
+            continue;
+        }
+        let id = format!("shape-{}-{k}", SHAPES[k % SHAPES.len()]);
+        demos.push(crate::demos::PointDemo {
+            id: id.clone(),
+            dim: 2,
+            t: (0..samples)
+                .map(|i| 2.0 * i as f64 / (samples - 1) as f64)
+                .collect(),
+            points: points
+                .iter()
+                .map(|p| nalgebra::Vector3::new(p[0], p[1], 0.0))
+                .collect(),
+        });
+        constraints.push(Constraint {
+            name: format!(
+                "{id}: ({:.3}, {:.3})->({:.3}, {:.3})",
+                start[0], start[1], end[0], end[1]
+            ),
+            start,
+            end,
+            obstacle: None,
+            source: k,
+            demo: Some(0),
+        });
+    }
+    Ok((constraints, demos))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,6 +376,21 @@ mod tests {
             draw_scene_set(1, &ws, &o).expect("1"),
             draw_scene_set(2, &ws, &o).expect("2")
         );
+    }
+
+    #[test]
+    fn a_shape_set_starts_and_ends_on_its_constraints_inside_the_workspace() {
+        let ws = Workspace::default();
+        let (cs, demos) = shape_set(3, &ws, 8, 0.22).expect("shapes");
+        assert_eq!((cs.len(), demos.len()), (8, 8));
+        for (c, d) in cs.iter().zip(&demos) {
+            let (a, b) = (d.points[0], d.points[d.points.len() - 1]);
+            assert!((a.x - c.start[0]).hypot(a.y - c.start[1]) < 1e-12);
+            assert!((b.x - c.end[0]).hypot(b.y - c.end[1]) < 1e-12);
+            assert!(d.points.iter().all(|p| ws.contains(p.x, p.y)));
+            assert!(c.obstacle.is_none());
+        }
+        assert_eq!(shape_set(3, &ws, 8, 0.22).expect("again").0, cs);
     }
 
     #[test]
