@@ -153,7 +153,7 @@ pub struct EvalArgs {
     pub max_trials: usize,
     /// The shape similarity the search uses: `aligned` (default) or
     /// `hausdorff` (the paper's f1).
-    #[arg(long, value_name = "S", default_value = "aligned", value_parser = parse_similarity)]
+    #[arg(long, value_name = "S", default_value = "shape", value_parser = parse_similarity)]
     pub similarity: Similarity,
     /// Worker threads (seeds run in parallel).
     #[arg(long, value_name = "T", default_value_t = 2)]

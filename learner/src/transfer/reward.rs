@@ -169,7 +169,7 @@ impl Default for RewardConfig {
         Self {
             shape_weight: 1.0,
             constraint_weight: 0.15,
-            similarity: Similarity::Aligned,
+            similarity: Similarity::Shape,
             smoothing_px: 10.0,
             obstacle_weight: 1.0,
             unseen_px: 100.0,
@@ -480,5 +480,42 @@ mod tests {
             ..RewardConfig::default()
         };
         assert!(c.validate().unwrap_err().contains("endpoint_tolerance_px"));
+    }
+
+    /// The timing-free shape similarity charges nothing for another timing
+    /// along the same shape, where the time-aligned one does, and still
+    /// charges for going the wrong way along it.
+    #[test]
+    fn the_shape_similarity_ignores_timing_but_not_order() {
+        let human = line(20, [100.0, 100.0], [300.0, 100.0]);
+        // The same line walked slowly first, fast later.
+        let retimed: Vec<Option<[f64; 2]>> = (0..20)
+            .map(|i| {
+                let t = (i as f64 / 19.0).powi(2);
+                Some([100.0 + 200.0 * t, 100.0])
+            })
+            .collect();
+        let reversed: Vec<Option<[f64; 2]>> = human.iter().rev().map(|&p| Some(p)).collect();
+        let task = ImageTask {
+            start: human[0],
+            end: human[19],
+            human: human.clone(),
+            obstacle: None,
+        };
+        let shape = RewardConfig::default();
+        assert_eq!(shape.similarity, Similarity::Shape);
+        let aligned = RewardConfig {
+            similarity: Similarity::Aligned,
+            ..shape
+        };
+        assert!(score(&task, &retimed, &shape).shape_px < 1e-9);
+        assert!(score(&task, &retimed, &aligned).shape_px > 10.0);
+        assert!(score(&task, &reversed, &shape).shape_px > 50.0);
+        let f = arc_fractions(&human);
+        assert_eq!((f[0], f[19]), (0.0, 1.0));
+        let back = at_arc_fractions(&human, &f);
+        for (a, b) in back.iter().zip(&human) {
+            assert!(dist(*a, *b) < 1e-9);
+        }
     }
 }

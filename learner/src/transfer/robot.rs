@@ -78,6 +78,67 @@ pub struct Truth {
     pub clearance_m: Option<f64>,
 }
 
+/// The way points of a transit move from `from` to `to` in the table plane
+/// that keep at least `keep_m` beyond every obstacle's rim: none when the
+/// straight segment clears them all, else a via point beside the first
+/// obstacle it cuts, on the side `prefer` returns true for when both sides
+/// clear (the side away from the obstacle's offset from the segment
+/// otherwise). `to` itself is not in the list. Each candidate via point is
+/// tried at 1.2, 1.5, 2 and 3 times the needed distance, on both sides, and
+/// the first whose two segments clear every obstacle is taken; `None` when
+/// none does (the caller then goes straight and the truth reports any
+/// contact).
+///
+/// A real cell needs this: the learner's trials start where the last one
+/// ended, and the move back to the start cuts straight through the obstacle
+/// the trajectory itself goes round.
+pub fn transit_via(
+    from: [f64; 2],
+    to: [f64; 2],
+    obstacles: &[TableObstacle],
+    keep_m: f64,
+    prefer: impl Fn([f64; 2]) -> bool,
+) -> Option<Vec<[f64; 2]>> {
+    let clear = |a: [f64; 2], b: [f64; 2]| {
+        obstacles
+            .iter()
+            .all(|o| super::reward::point_segment_distance(o.center, a, b) >= o.radius + keep_m)
+    };
+    if clear(from, to) {
+        return Some(Vec::new());
+    }
+    let cut = obstacles
+        .iter()
+        .find(|o| super::reward::point_segment_distance(o.center, from, to) < o.radius + keep_m)?;
+    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+    let len = dx.hypot(dy);
+    let n = if len > 1e-9 {
+        [-dy / len, dx / len]
+    } else {
+        [1.0, 0.0]
+    };
+    // The obstacle's offset from the segment's line, along n.
+    let offset = (cut.center[0] - from[0]) * n[0] + (cut.center[1] - from[1]) * n[1];
+    let away = if offset > 0.0 { -1.0 } else { 1.0 };
+    let need = cut.radius + keep_m;
+    for factor in [1.2, 1.5, 2.0, 3.0] {
+        let mut options = Vec::with_capacity(2);
+        for side in [away, -away] {
+            let via = [
+                cut.center[0] + side * n[0] * need * factor,
+                cut.center[1] + side * n[1] * need * factor,
+            ];
+            if clear(from, via) && clear(via, to) {
+                options.push(via);
+            }
+        }
+        if let Some(&via) = options.iter().find(|&&v| prefer(v)).or(options.first()) {
+            return Some(vec![via]);
+        }
+    }
+    None
+}
+
 /// Why a robot cannot go on at all (a refused trajectory is not an error: it
 /// is a [`TrialOutcome::Refused`]).
 #[derive(Debug, thiserror::Error)]
@@ -136,6 +197,42 @@ pub trait TrialRobot {
     fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
         let _ = px;
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_transit_goes_round_an_obstacle_it_would_cut() {
+        let o = TableObstacle {
+            center: [0.6, 0.01],
+            radius: 0.04,
+        };
+        let (a, b) = ([0.6, -0.2], [0.6, 0.2]);
+        assert_eq!(transit_via(a, b, &[], 0.03, |_| true), Some(vec![]));
+        let far = TableObstacle {
+            center: [0.8, 0.0],
+            radius: 0.04,
+        };
+        assert_eq!(transit_via(a, b, &[far], 0.03, |_| true), Some(vec![]));
+        let via = transit_via(a, b, &[o], 0.03, |_| true).expect("a way round");
+        assert_eq!(via.len(), 1);
+        for (p, q) in [(a, via[0]), (via[0], b)] {
+            assert!(crate::transfer::reward::point_segment_distance(o.center, p, q) >= 0.07);
+        }
+        // The centre is offset toward +x: the side away from the offset (-x)
+        // is taken when both sides clear and either is preferred.
+        let off = TableObstacle {
+            center: [0.61, 0.0],
+            radius: 0.04,
+        };
+        let v = transit_via(a, b, &[off], 0.03, |_| true).expect("round");
+        assert!(v[0][0] < 0.6, "{v:?}");
+        // A preference for the other side is honoured when it clears.
+        let v = transit_via(a, b, &[off], 0.03, |p| p[0] > 0.6).expect("round");
+        assert!(v[0][0] > 0.6, "{v:?}");
     }
 }
 
