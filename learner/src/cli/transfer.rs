@@ -12,6 +12,7 @@ use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOption
 use mimic_learner::transfer::human::{CsvUnit, HumanSource};
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::memory::RobotModel;
+use mimic_learner::transfer::offline::{CameraNudge, CellConditions};
 use mimic_learner::transfer::online::OnlineOptions;
 use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
@@ -158,6 +159,32 @@ pub struct EvalArgs {
     /// Worker threads (seeds run in parallel).
     #[arg(long, value_name = "T", default_value_t = 2)]
     pub threads: usize,
+    /// A real cell's servo lag: the robot observes the executed path, not the
+    /// commanded way points.
+    #[arg(long)]
+    pub servo_lag: bool,
+    /// Stronger lens distortion than the default camera's
+    /// (`CameraConfig::with_strong_distortion`).
+    #[arg(long)]
+    pub strong_distortion: bool,
+    /// Height of the obstacles, metres (the default 0.12; tall ones, e.g.
+    /// 0.5, hide the marker behind them for part of a path).
+    #[arg(long, value_name = "M")]
+    pub obstacle_height: Option<f64>,
+    /// The camera is bumped (5 mm and 0.3°: the marker seen 7-8 px away)
+    /// after this many trials of each run; 4 is right after the calibration.
+    #[arg(long, value_name = "N")]
+    pub camera_nudge_after: Option<u64>,
+    /// The paper learner's `n` (random actions per step), for the ablation.
+    #[arg(long, value_name = "N")]
+    pub paper_actions: Option<usize>,
+    /// The paper learner's reset probability ε, for the ablation.
+    #[arg(long, value_name = "P")]
+    pub paper_epsilon: Option<f64>,
+    /// The paper learner without its QDCS (Q-values on the tree's edges
+    /// only), for the ablation.
+    #[arg(long)]
+    pub paper_no_qdcs: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -679,6 +706,8 @@ struct ModeStats {
     contacts: usize,
     /// How often each candidate start was used (`proposal`, `memory`, ...).
     starts_used: std::collections::BTreeMap<String, usize>,
+    /// Constraints during which the robot calibrated again.
+    recalibrations: usize,
     trials: u64,
     seconds: f64,
     trials_per_second: f64,
@@ -737,6 +766,16 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         };
         scenario.max_trials = a.max_trials;
         scenario.reward.similarity = a.similarity;
+        if let Some(n) = a.paper_actions {
+            scenario.qlearn.actions_per_step = n;
+        }
+        if let Some(e) = a.paper_epsilon {
+            scenario.qlearn.reset_probability = e;
+        }
+        if a.paper_no_qdcs {
+            scenario.qlearn.use_qdcs = false;
+        }
+        scenario.qlearn.validate()?;
         Ok(scenario)
     };
     let seeds: Vec<u64> = (a.seeds.first..a.seeds.end).collect();
@@ -752,15 +791,30 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                         let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         let Some(&seed) = seeds.get(i) else { break };
                         let r = scenario_of(seed).and_then(|scenario| {
-                            let camera = CameraConfig {
+                            let mut camera = CameraConfig {
                                 seed: a.camera_seed.wrapping_add(seed),
                                 ..CameraConfig::default()
                             };
+                            if a.strong_distortion {
+                                camera = camera.with_strong_distortion();
+                            }
                             let scene = SceneConfig::default();
                             let spec = TrajectorySpec::new(scene.workspace.centre());
-                            let mut robot =
-                                OfflineRobot::new(spec, &SimConfig::default(), &scene, &camera)
-                                    .map_err(|e| e.to_string())?;
+                            let conditions = CellConditions {
+                                servo_lag: a.servo_lag,
+                                obstacle_height_m: a
+                                    .obstacle_height
+                                    .unwrap_or(CellConditions::IDEAL.obstacle_height_m),
+                                camera_nudge: a.camera_nudge_after.map(CameraNudge::bump),
+                            };
+                            let mut robot = OfflineRobot::with_conditions(
+                                spec,
+                                &SimConfig::default(),
+                                &scene,
+                                &camera,
+                                conditions,
+                            )
+                            .map_err(|e| e.to_string())?;
                             continual::run(
                                 &mut robot,
                                 &scenario,
@@ -853,6 +907,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                 .filter(|c| c.truth.and_then(|t| t.clearance_m).is_some_and(|m| m < 0.0))
                 .count(),
             starts_used,
+            recalibrations: every.iter().filter(|c| c.recalibration.is_some()).count(),
             trials,
             seconds,
             trials_per_second: trials as f64 / seconds.max(1e-9),
@@ -861,7 +916,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             let f = &stats.first_trials;
             let l = &stats.later_trials;
             eprintln!(
-                "{:>8}: first {:.0} median, {:.0} p90, {:.0} max (mean {:.1}); later {:.1} median, {:.1} p90, {:.0} max (mean {:.2}); solved {:.1} %, truth {}; worst true endpoint error of a solved one {:.1} mm; {} contacts; starts {:?}; {} trials in {:.1} s",
+                "{:>8}: first {:.0} median, {:.0} p90, {:.0} max (mean {:.1}); later {:.1} median, {:.1} p90, {:.0} max (mean {:.2}); solved {:.1} %, truth {}; worst true endpoint error of a solved one {:.1} mm; {} contacts; {} recalibrations; starts {:?}; {} trials in {:.1} s",
                 stats.mode,
                 f.median,
                 f.p90,
@@ -877,6 +932,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                     .map_or("-".into(), |t| format!("{:.1} %", 100.0 * t)),
                 1000.0 * stats.truth_endpoint_error_m.max,
                 stats.contacts,
+                stats.recalibrations,
                 stats.starts_used,
                 stats.trials,
                 stats.seconds,
