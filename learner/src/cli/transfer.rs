@@ -893,7 +893,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             speedup: pick(&|r| r.summary.speedup),
             solved_fraction: every.iter().filter(|c| c.solved).count() as f64
                 / every.len().max(1) as f64,
-            truth_solved_fraction: (truths.len() == every.len() && !every.is_empty())
+            truth_solved_fraction: (!truths.is_empty() && !every.is_empty())
                 .then(|| truths.iter().filter(|&&t| t).count() as f64 / every.len() as f64),
             truth_endpoint_error_m: Spread::of(
                 &every

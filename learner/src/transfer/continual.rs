@@ -435,12 +435,20 @@ pub fn image_task(
         }
         None => None,
     };
-    scenario.sources[constraint.source]
+    let mut task = scenario.sources[constraint.source]
         .task(constraint.demo, start, end, obstacle, map, waypoints)
         .map_err(|source| TransferError::Human {
             constraint: constraint.name.clone(),
             source,
-        })
+        })?;
+    // The person went round the obstacle itself; the robot keeps its tool
+    // clear of it, so the circle it must not enter is grown by the tool.
+    if let Some(o) = constraint.obstacle {
+        let grown = o.radius + scenario.reward.obstacle_inflation_m;
+        task.obstacle =
+            Some(obstacle_circle(map, o.center, grown).ok_or_else(|| unmappable("obstacle"))?);
+    }
+    Ok(task)
 }
 
 /// The report of one constraint from its best trial.
@@ -928,7 +936,7 @@ fn summarise(
         .iter()
         .filter_map(|r| r.truth.map(|t| t.solved))
         .collect();
-    let truth_solved_fraction = (!reports.is_empty() && truths.len() == reports.len())
+    let truth_solved_fraction = (!reports.is_empty() && !truths.is_empty())
         .then(|| truths.iter().filter(|&&t| t).count() as f64 / reports.len() as f64);
     Summary {
         mode: options.mode.name().to_owned(),

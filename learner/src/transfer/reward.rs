@@ -148,6 +148,17 @@ pub struct RewardConfig {
     /// of table, 3 px does not pass a 15 mm miss. Default 0.004 (below the
     /// truth test's 5 mm, leaving room for the map's own error).
     pub endpoint_tolerance_m: f64,
+    /// The obstacle circle the robot's path must not enter is the obstacle
+    /// grown by this, metres, mapped into the image: the tool's radius (the
+    /// simulator's default gripper is 0.03 m) and 5 mm, as one marks an
+    /// obstacle for a gripper rather than for a point. The human path is
+    /// still generated for the obstacle itself. Default 0: measured on
+    /// tuning seeds 1-10 (`transfer-eval --modes default`), growing it by
+    /// 0.025 or 0.035 m did not remove the tool's contacts with the obstacle
+    /// in 3-D (16 of 80 constraints either way, against 17 without) and
+    /// left 7-15 % of the constraints unsolved; the contacts come from the
+    /// dense path between the way points and are open work (EVALUATION.md).
+    pub obstacle_inflation_m: f64,
     /// The robot calibrates again when the median distance, over a
     /// constraint's trials, between where it saw the marker at rest at the
     /// first way point and where its four-corner map puts that point exceeds
@@ -178,6 +189,7 @@ impl Default for RewardConfig {
             endpoint_tolerance_m: 0.004,
             truth_endpoint_tolerance_m: 0.005,
             recalibrate_above_px: 3.0,
+            obstacle_inflation_m: 0.0,
             obstacle_margin_px: 2.0,
         }
     }
