@@ -15,7 +15,7 @@
 //! the real-time clock it loses frames, which shows as a gap in frame numbers.
 
 use std::sync::mpsc::Sender;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
@@ -39,6 +39,16 @@ pub const CAMERA_SUBSCRIBERS: usize = 3;
 pub const CAMERA_NODE_NAME: &str = "mimicd-camera";
 /// Sleep of the camera thread when no exposure is waiting.
 const IDLE_SLEEP: Duration = Duration::from_micros(500);
+/// Sleep of the camera thread when no exposure is waiting while exposures
+/// come fast (the last two within [`BUSY_WINDOW`] of each other and of now),
+/// under the virtual clock: there a busy loop runs a cycle in a few
+/// microseconds, so a frame is due every 0.1–0.2 ms of wall time, and the loop
+/// stops once [`crate::bridge::SHUTTER_CAPACITY`] exposures wait; a 0.5 ms
+/// sleep would hold it back. An idle daemon (one exposure per 40 ms of wall
+/// time) keeps the slow sleep.
+const BUSY_SLEEP: Duration = Duration::from_micros(20);
+/// Exposures this close together (wall time) make the camera poll fast.
+const BUSY_WINDOW: Duration = Duration::from_millis(2);
 
 /// What the camera thread did, for the exit log line.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -141,14 +151,25 @@ pub fn camera_thread(
     let geometry = mimic_sim::Camera::new(camera).ok();
     let mut report = CameraReport::default();
     let mut scene: Option<(u64, Scene)> = None;
+    let lockstep = policy.hold.is_some();
+    // Wall time of the last exposure, and whether it followed the one before
+    // within BUSY_WINDOW.
+    let mut last_exposure: Option<(Instant, bool)> = None;
     loop {
         let Some(shutter) = bridge.take_shutter() else {
             if bridge.is_finished() {
                 break;
             }
-            std::thread::sleep(IDLE_SLEEP);
+            let busy = lockstep
+                && last_exposure.is_some_and(|(t, fast)| fast && t.elapsed() < BUSY_WINDOW);
+            std::thread::sleep(if busy { BUSY_SLEEP } else { IDLE_SLEEP });
             continue;
         };
+        if lockstep {
+            let now = Instant::now();
+            let fast = last_exposure.is_some_and(|(t, _)| now.duration_since(t) < BUSY_WINDOW);
+            last_exposure = Some((now, fast));
+        }
         if service.dynamic_config().number_of_subscribers() == 0 {
             report.unobserved += 1;
             continue;

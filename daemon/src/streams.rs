@@ -335,8 +335,29 @@ impl CameraSubscriber {
         })
     }
 
-    /// The next frame, waiting up to `timeout`; `None` on timeout.
+    /// The next frame, waiting up to `timeout`; `None` on timeout. Copies the
+    /// pixels out of shared memory (1.44 MB at 800 × 600); see
+    /// [`CameraSubscriber::with_next_frame`] to read them in place.
     pub fn next_frame(&mut self, timeout: Duration) -> Result<Option<Frame>, ClientError> {
+        self.with_next_frame(timeout, |header, pixels| Frame {
+            header: *header,
+            pixels: pixels.to_vec(),
+        })
+    }
+
+    /// The next frame, waiting up to `timeout`, handed to `f` where it lies in
+    /// shared memory: nothing is copied, and the sample is released when `f`
+    /// returns. The header has been checked against the pixel bytes (as for
+    /// [`CameraSubscriber::next_frame`]); the pixels are the daemon's, to be
+    /// read as untrusted input. `None` on timeout; a zero `timeout` looks once
+    /// and never sleeps. Taking a frame this way and ignoring it is the cheap
+    /// way to keep up with a camera whose frames are not all needed (under the
+    /// virtual clock, frames not taken hold the daemon back).
+    pub fn with_next_frame<R>(
+        &mut self,
+        timeout: Duration,
+        f: impl FnOnce(&FrameHeader, &[u8]) -> R,
+    ) -> Result<Option<R>, ClientError> {
         let start = Instant::now();
         let mut last_check = start;
         loop {
@@ -350,10 +371,7 @@ impl CameraSubscriber {
                 header
                     .check(pixels.len())
                     .map_err(|reason| ClientError::BadReply(format!("camera frame: {reason}")))?;
-                return Ok(Some(Frame {
-                    header,
-                    pixels: pixels.to_vec(),
-                }));
+                return Ok(Some(f(&header, pixels)));
             }
             if start.elapsed() >= timeout {
                 return Ok(None);

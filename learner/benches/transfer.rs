@@ -1,7 +1,9 @@
 //! The transfer learner's trial costs offline: one trial on the in-process
-//! simulator with the fast camera, the eq. 10 reward of one observation, and
-//! the default learner's whole first constraint (calibration included), next
-//! to the paper's 23 s per trial on the real RX90.
+//! simulator with the fast camera (the commanded path observed, and the
+//! executed one with servo lag, and the truth of a trial), the eq. 10 reward
+//! of one observation, and the default learner's whole first constraint
+//! (calibration included), next to the paper's 23 s per trial on the real
+//! RX90.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -9,6 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use mimic_learner::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, RunOptions};
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
+use mimic_learner::transfer::offline::CellConditions;
 use mimic_learner::transfer::reward::{self, RewardConfig};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
 use mimic_learner::transfer::{OfflineRobot, TrialOutcome, TrialRobot};
@@ -41,6 +44,27 @@ fn trials(c: &mut Criterion) {
     let theta = spec.encode(&pts);
     c.bench_function("offline trial (reach, 20 way points)", |b| {
         b.iter(|| robot.try_trajectory(std::hint::black_box(&theta)).unwrap())
+    });
+    let mut lagging = OfflineRobot::with_conditions(
+        spec,
+        &mimic_sim::SimConfig::default(),
+        &mimic_sim::SceneConfig::default(),
+        &mimic_sim::CameraConfig::default(),
+        CellConditions {
+            servo_lag: true,
+            ..CellConditions::default()
+        },
+    )
+    .unwrap();
+    c.bench_function("offline trial with servo lag (reach, 20 way points)", |b| {
+        b.iter(|| {
+            lagging
+                .try_trajectory(std::hint::black_box(&theta))
+                .unwrap()
+        })
+    });
+    c.bench_function("truth of the last offline trial (reach)", |b| {
+        b.iter(|| std::hint::black_box(&lagging).truth().unwrap())
     });
     let TrialOutcome::Executed(obs) = robot.try_trajectory(&theta).unwrap() else {
         panic!("refused");

@@ -74,7 +74,7 @@ fn the_fig13_scenario_ends_within_tolerance_and_reports_its_hausdorff_distance()
     // The model file is a robot model that `feed` could read.
     let model: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    assert_eq!(model["format_version"], 1);
+    assert_eq!(model["format_version"], 2);
     assert_eq!(model["solutions"].as_array().unwrap().len(), 1);
 }
 

@@ -259,6 +259,30 @@ impl CameraConfig {
         Ok(())
     }
 
+    /// This camera with a strong barrel distortion, `k1 = −1.5`, `k2 = 1.2`
+    /// (every other value kept): a cheap wide-angle lens, for testing how a
+    /// learner copes with a lens its four-corner calibration does not model.
+    ///
+    /// With `9·k1² < 20·k2` the distortion never folds over, so it passes
+    /// [`CameraConfig::validate`] for any image size (the default's barrel
+    /// `k1 = −0.05` cannot simply be scaled up: without `k2`, `k1` below
+    /// −0.43 folds inside the default image). On the default camera the
+    /// workspace sits near the optical axis (normalised radius ≤ 0.24), where
+    /// the default lens bends the workspace's edges by under 0.1 px; this one
+    /// bends them by 2.2 px at the marker's height (2.8 px on the table),
+    /// leaves up to 3.5 px between a marker point and where the homography of
+    /// the four workspace corners puts it (0.12 px with the default lens), and
+    /// moves the marker over the workspace corners by 3.5–14 px from where the
+    /// default lens shows it. The image corners see out to a normalised
+    /// radius of 0.93 instead of 0.56 (the whole table stays in view).
+    pub fn with_strong_distortion(self) -> Self {
+        Self {
+            k1: -1.5,
+            k2: 1.2,
+            ..self
+        }
+    }
+
     /// Bytes of one RGB8 frame: width × height × 3.
     pub fn frame_len(&self) -> usize {
         self.width as usize * self.height as usize * 3
@@ -558,6 +582,74 @@ impl Camera {
         ]
     }
 
+    /// The same camera after a rigid motion (a bumped tripod): turned by
+    /// `angle_rad` (right-handed) about `axis` (base frame, any length, through
+    /// the camera centre), then shifted by `shift`, metres. Intrinsics,
+    /// distortion and noise are kept.
+    ///
+    /// The returned camera's [`Camera::config`] holds the new position and a
+    /// look-at on the new optical axis at the old distance. A turn about the
+    /// vertical or about the camera's own x axis keeps the image's horizon
+    /// level; any other axis also rolls the camera, and that roll is kept only
+    /// in the returned camera (`Camera::new(moved.config())` would level it
+    /// again).
+    ///
+    /// Errors: a non-finite `shift` or `angle_rad`, an axis that is zero or not
+    /// finite while the angle is not 0, or a moved camera that
+    /// [`CameraConfig::validate`] refuses (out of bounds, looking straight up
+    /// or down).
+    pub fn moved(
+        &self,
+        shift: [f64; 3],
+        axis: [f64; 3],
+        angle_rad: f64,
+    ) -> Result<Camera, CameraError> {
+        for value in shift {
+            if !value.is_finite() {
+                return Err(CameraError::BadValue {
+                    field: "shift",
+                    value,
+                    allowed: "finite metres",
+                });
+            }
+        }
+        if !angle_rad.is_finite() {
+            return Err(CameraError::BadValue {
+                field: "angle",
+                value: angle_rad,
+                allowed: "finite radians",
+            });
+        }
+        let turn = if angle_rad == 0.0 {
+            crate::pose::IDENTITY3
+        } else {
+            let length = norm(axis);
+            if !(length > 0.0 && length.is_finite()) {
+                return Err(CameraError::BadValue {
+                    field: "axis",
+                    value: length,
+                    allowed: "a finite non-zero length",
+                });
+            }
+            rotation_about(normalize(axis), angle_rad)
+        };
+        let apply = |v: [f64; 3]| [dot(turn[0], v), dot(turn[1], v), dot(turn[2], v)];
+        let position = add(self.config.position, shift);
+        let look = apply(sub(self.config.look_at, self.config.position));
+        let config = CameraConfig {
+            position,
+            look_at: add(position, look),
+            ..self.config
+        };
+        config.validate()?;
+        let r = &self.rotation;
+        Ok(Self {
+            config,
+            rotation: [apply(r[0]), apply(r[1]), apply(r[2])],
+            distortion: self.distortion,
+        })
+    }
+
     /// True when image point `uv` is at least `margin` pixels inside the image.
     pub fn contains(&self, uv: [f64; 2], margin: f64) -> bool {
         let (w, h) = (f64::from(self.config.width), f64::from(self.config.height));
@@ -654,6 +746,22 @@ impl Camera {
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// Rotation by `angle` (right-handed) about unit axis `k` (Rodrigues).
+fn rotation_about(k: [f64; 3], angle: f64) -> Mat3 {
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    let [x, y, z] = k;
+    [
+        [c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+        [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+        [t * x * z - s * y, t * y * z + s * x, c + t * z * z],
+    ]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {

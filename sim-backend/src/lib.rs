@@ -79,7 +79,7 @@ pub use plane::EePlane;
 pub use pose::{IDENTITY3, Mat3, Pose};
 pub use scene::{
     MAX_OBSTACLE_COORD, MAX_OBSTACLE_HEIGHT, MAX_OBSTACLE_RADIUS, MAX_OBSTACLES, MAX_SCENE_COORD,
-    MIN_WORKSPACE_AREA, Marker, Obstacle, Scene, SceneConfig, SceneError, Workspace,
+    MIN_WORKSPACE_AREA, Marker, Obstacle, Scene, SceneConfig, SceneError, Tool, Workspace,
 };
 pub use servo::{ServoModel, ServoParams};
 

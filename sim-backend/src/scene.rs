@@ -6,7 +6,9 @@
 //! `table_z`; it should be the same height as [`crate::EePlane::table_z`] (the
 //! daemon configures both). Obstacles are vertical cylinders standing on the table.
 //! The marker is a horizontal disc [`Marker::offset`] above the flange (paper §3.3:
-//! a coloured circle on paper above the gripper, found by its hue).
+//! a coloured circle on paper above the gripper, found by its hue). The gripper
+//! ([`Tool`]) hangs below the flange as a vertical cylinder;
+//! [`Scene::tool_clearance`] is its 3-D distance to the obstacles.
 //!
 //! [`SceneConfig`] is what a configuration file holds (`[scene]` in the daemon's
 //! TOML); [`Scene`] is the runtime scene, with room for [`MAX_OBSTACLES`] obstacles
@@ -247,6 +249,62 @@ impl Marker {
     }
 }
 
+/// The gripper: a vertical cylinder of `radius` hanging `length` below the
+/// flange (the tool points straight down in the working plane, see
+/// [`crate::EePlane`]), metres. Only its clearance to the obstacles uses it
+/// ([`Scene::tool_clearance`]); the camera does not draw it.
+///
+/// # Defaults
+/// 0.16 m long, 0.03 m in radius: a small parallel gripper with its fingers.
+/// At the default flange plane (0.25 m above the table) its lower end is
+/// 0.09 m above the table, 0.03 m below the top of a 0.12 m obstacle (the
+/// height the transfer learner's robots place), so such an obstacle is in the
+/// tool's way and must be passed at a horizontal distance; one lower than
+/// 0.09 m passes under it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tool {
+    /// Length below the flange, metres, in [0, 1].
+    pub length: f64,
+    /// Radius, metres, in [0, 0.5].
+    pub radius: f64,
+}
+
+impl Default for Tool {
+    /// 0.16 m long, 0.03 m radius (see the "Defaults" section).
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+impl Tool {
+    /// The default tool: 0.16 m long, 0.03 m radius.
+    pub const DEFAULT: Tool = Tool {
+        length: 0.16,
+        radius: 0.03,
+    };
+
+    /// Checks `length` in [0, 1] m and `radius` in [0, 0.5] m (a tool of zero
+    /// length and radius is the flange point).
+    pub fn validate(&self) -> Result<(), SceneError> {
+        if !(self.length >= 0.0 && self.length <= 1.0) {
+            return Err(SceneError::BadValue {
+                field: "tool.length",
+                value: self.length,
+                allowed: "[0, 1] m",
+            });
+        }
+        if !(self.radius >= 0.0 && self.radius <= 0.5) {
+            return Err(SceneError::BadValue {
+                field: "tool.radius",
+                value: self.radius,
+                allowed: "[0, 0.5] m",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Everything a configuration file says about the scene (`[scene]` in the
 /// daemon's TOML); every field is optional.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -263,13 +321,16 @@ pub struct SceneConfig {
     pub workspace: Workspace,
     /// The marker above the gripper.
     pub marker: Marker,
+    /// The gripper below the flange (`[scene.tool]`; optional, default
+    /// [`Tool::DEFAULT`]).
+    pub tool: Tool,
     /// Obstacles on the table at start, at most [`MAX_OBSTACLES`].
     pub obstacles: Vec<Obstacle>,
 }
 
 impl Default for SceneConfig {
     /// Table at z = 0 spanning x ∈ [0.2, 1.1], y ∈ [−0.6, 0.6], the default
-    /// workspace and marker, no obstacles.
+    /// workspace, marker and tool, no obstacles.
     fn default() -> Self {
         Self {
             table_z: 0.0,
@@ -277,6 +338,7 @@ impl Default for SceneConfig {
             table_y: [-0.6, 0.6],
             workspace: Workspace::default(),
             marker: Marker::default(),
+            tool: Tool::default(),
             obstacles: Vec::new(),
         }
     }
@@ -285,8 +347,8 @@ impl Default for SceneConfig {
 impl SceneConfig {
     /// Checks every value: `table_z` and the table extents finite within
     /// [`MAX_SCENE_COORD`], each extent `min < max`, the workspace valid and on the
-    /// table, the marker valid, each obstacle valid, at most [`MAX_OBSTACLES`] of
-    /// them, non-zero ids unique and below `u64::MAX`.
+    /// table, the marker and the tool valid, each obstacle valid, at most
+    /// [`MAX_OBSTACLES`] of them, non-zero ids unique and below `u64::MAX`.
     pub fn validate(&self) -> Result<(), SceneError> {
         if !(self.table_z.abs() <= MAX_SCENE_COORD) {
             return Err(SceneError::BadValue {
@@ -325,6 +387,7 @@ impl SceneConfig {
             }
         }
         self.marker.validate()?;
+        self.tool.validate()?;
         if self.obstacles.len() > MAX_OBSTACLES {
             return Err(SceneError::TooManyObstacles {
                 count: self.obstacles.len(),
@@ -463,8 +526,8 @@ pub enum SceneError {
 /// from 1 (or from one above the largest id given in the configuration) and never
 /// reused.
 ///
-/// Two scenes are equal when their table, workspace, marker, obstacles (with ids),
-/// next id and revision are.
+/// Two scenes are equal when their table, workspace, marker, tool, obstacles
+/// (with ids), next id and revision are.
 #[derive(Clone)]
 pub struct Scene {
     table_z: f64,
@@ -472,6 +535,7 @@ pub struct Scene {
     table_y: [f64; 2],
     workspace: Workspace,
     marker: Marker,
+    tool: Tool,
     obstacles: [Obstacle; MAX_OBSTACLES],
     len: usize,
     next_id: u64,
@@ -486,6 +550,7 @@ impl fmt::Debug for Scene {
             .field("table_y", &self.table_y)
             .field("workspace", &self.workspace)
             .field("marker", &self.marker)
+            .field("tool", &self.tool)
             .field("obstacles", &self.obstacles())
             .field("next_id", &self.next_id)
             .field("revision", &self.revision)
@@ -497,6 +562,7 @@ impl PartialEq for Scene {
     fn eq(&self, other: &Self) -> bool {
         self.same_static(other)
             && self.marker == other.marker
+            && self.tool == other.tool
             && self.next_id == other.next_id
             && self.revision == other.revision
     }
@@ -540,6 +606,7 @@ impl Scene {
             table_y: config.table_y,
             workspace: config.workspace,
             marker: config.marker,
+            tool: config.tool,
             obstacles: [Obstacle::new(0.0, 0.0, 0.0, 0.0); MAX_OBSTACLES],
             len: 0,
             next_id: 1,
@@ -600,6 +667,59 @@ impl Scene {
         Ok(())
     }
 
+    /// Replaces the tool after [`Tool::validate`].
+    pub fn set_tool(&mut self, tool: Tool) -> Result<(), SceneError> {
+        tool.validate()?;
+        self.tool = tool;
+        self.revision += 1;
+        Ok(())
+    }
+
+    /// The tool below the flange.
+    pub fn tool(&self) -> &Tool {
+        &self.tool
+    }
+
+    /// Smallest 3-D distance, metres, between the tool ([`Tool`]: a vertical
+    /// cylinder hanging from `flange`, base frame, metres) and any obstacle
+    /// cylinder; `None` when the scene has no obstacle.
+    ///
+    /// Both are vertical cylinders, so with `g` the horizontal gap between
+    /// their sides (distance of the axes less both radii) and `h` the vertical
+    /// gap between their height ranges (tool `[z − length, z]`, obstacle
+    /// `[table_z, table_z + height]`; `h ≤ 0` when they overlap):
+    /// - the height ranges overlap (`h ≤ 0`): the distance is `g`, negative
+    ///   when they intersect (the horizontal penetration depth: how far the
+    ///   tool must move sideways to come free);
+    /// - the tool is above (or below) the obstacle (`h > 0`): `h` when their
+    ///   footprints overlap (`g ≤ 0`), else `√(g² + h²)` (rim to rim).
+    ///
+    /// A non-finite `flange` gives `Some(NaN)` when there are obstacles.
+    pub fn tool_clearance(&self, flange: [f64; 3]) -> Option<f64> {
+        if self.len == 0 {
+            return None;
+        }
+        if !flange.iter().all(|v| v.is_finite()) {
+            return Some(f64::NAN);
+        }
+        let [x, y, z] = flange;
+        let (tool_low, tool_high) = (z - self.tool.length, z);
+        let mut best = f64::INFINITY;
+        for o in self.obstacles() {
+            let g = (x - o.x).hypot(y - o.y) - self.tool.radius - o.radius;
+            let h = (self.table_z - tool_high).max(tool_low - (self.table_z + o.height));
+            let d = if h <= 0.0 {
+                g
+            } else if g <= 0.0 {
+                h
+            } else {
+                g.hypot(h)
+            };
+            best = best.min(d);
+        }
+        Some(best)
+    }
+
     /// The obstacles, in the order they were added.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles[..self.len]
@@ -611,7 +731,7 @@ impl Scene {
     }
 
     /// Counts the changes since [`Scene::new`]: every successful add, remove,
-    /// clear and marker change adds one.
+    /// clear, marker and tool change adds one.
     pub fn revision(&self) -> u64 {
         self.revision
     }
@@ -661,6 +781,7 @@ impl Scene {
             table_y: self.table_y,
             workspace: self.workspace,
             marker: self.marker,
+            tool: self.tool,
             obstacles: self.obstacles().to_vec(),
         }
     }
@@ -972,5 +1093,144 @@ mod tests {
         assert!(!a.same_static(&b));
         a.remove(id).unwrap();
         assert!(a.same_static(&b));
+    }
+
+    /// A scene of `obstacles` (x, y, radius, height) with the default tool
+    /// (0.16 m long, 0.03 m radius) and the table at z = 0.
+    fn with_obstacles(obstacles: &[(f64, f64, f64, f64)]) -> Scene {
+        let mut s = Scene::default();
+        for &(x, y, r, h) in obstacles {
+            s.add(x, y, r, h).unwrap();
+        }
+        s
+    }
+
+    #[test]
+    fn tool_defaults_reach_below_a_default_obstacle_top() {
+        let t = Tool::default();
+        assert_eq!((t.length, t.radius), (0.16, 0.03));
+        // Flange at the default plane 0.25 m: the lower end 0.09 m above the
+        // table, below the top of a 0.12 m obstacle.
+        let low = crate::EePlane::default().z() - t.length;
+        assert!((low - 0.09).abs() < 1e-12 && low < 0.12);
+        assert_eq!(SceneConfig::default().tool, t);
+        assert_eq!(Scene::default().tool(), &t);
+    }
+
+    #[test]
+    fn tool_clearance_side_by_side() {
+        // Obstacle r = 0.05, h = 0.12 at (0.6, 0); flange at z = 0.25, 0.2 m
+        // away along x: the height ranges [0.09, 0.25] and [0, 0.12] overlap,
+        // so the distance is horizontal: 0.2 − 0.03 − 0.05 = 0.12.
+        let s = with_obstacles(&[(0.6, 0.0, 0.05, 0.12)]);
+        let d = s.tool_clearance([0.8, 0.0, 0.25]).unwrap();
+        assert!((d - 0.12).abs() < 1e-12, "{d}");
+        // Diagonal: axes 0.3·√2 apart.
+        let d = s.tool_clearance([0.9, 0.3, 0.25]).unwrap();
+        assert!((d - (0.18f64.sqrt() - 0.08)).abs() < 1e-12, "{d}");
+        // Touching.
+        let d = s.tool_clearance([0.68, 0.0, 0.25]).unwrap();
+        assert!(d.abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn tool_clearance_above() {
+        // A low obstacle (h = 0.05): the tool's end at 0.09 is 0.04 above its top.
+        let s = with_obstacles(&[(0.6, 0.0, 0.05, 0.05)]);
+        // Straight above (footprints overlap): the vertical gap.
+        let d = s.tool_clearance([0.6, 0.0, 0.25]).unwrap();
+        assert!((d - 0.04).abs() < 1e-12, "{d}");
+        // Footprints overlap partly: still the vertical gap.
+        let d = s.tool_clearance([0.65, 0.0, 0.25]).unwrap();
+        assert!((d - 0.04).abs() < 1e-12, "{d}");
+        // Beside and above: rim to rim, horizontal gap 0.03, vertical 0.04.
+        let d = s.tool_clearance([0.71, 0.0, 0.25]).unwrap();
+        assert!((d - 0.05).abs() < 1e-12, "{d}");
+        // Higher flange: 0.14 above.
+        let d = s.tool_clearance([0.6, 0.0, 0.35]).unwrap();
+        assert!((d - 0.14).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn tool_clearance_overlapping_is_the_horizontal_depth() {
+        let s = with_obstacles(&[(0.6, 0.0, 0.05, 0.12)]);
+        // Axes 0.05 apart: 0.05 − 0.08 = −0.03 (3 cm into the obstacle).
+        let d = s.tool_clearance([0.65, 0.0, 0.25]).unwrap();
+        assert!((d + 0.03).abs() < 1e-12, "{d}");
+        // Coaxial: the whole of both radii.
+        let d = s.tool_clearance([0.6, 0.0, 0.25]).unwrap();
+        assert!((d + 0.08).abs() < 1e-12, "{d}");
+        // Barely in the height range (end 0.119 < top 0.12): still horizontal.
+        let d = s.tool_clearance([0.6, 0.0, 0.279]).unwrap();
+        assert!((d + 0.08).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn tool_clearance_takes_the_nearest_obstacle_and_none_without() {
+        let mut s = Scene::default();
+        assert_eq!(s.tool_clearance([0.6, 0.0, 0.25]), None);
+        s.add(0.6, 0.0, 0.05, 0.12).unwrap();
+        s.add(0.6, 0.3, 0.02, 0.12).unwrap();
+        // 0.1 from the second's axis: 0.1 − 0.05 = 0.05; 0.2 from the first's:
+        // 0.2 − 0.08 = 0.12.
+        let d = s.tool_clearance([0.6, 0.2, 0.25]).unwrap();
+        assert!((d - 0.05).abs() < 1e-12, "{d}");
+        assert!(s.tool_clearance([f64::NAN, 0.0, 0.25]).unwrap().is_nan());
+        // A tool of zero size is the flange point.
+        s.set_tool(Tool {
+            length: 0.0,
+            radius: 0.0,
+        })
+        .unwrap();
+        let d = s.tool_clearance([0.6, 0.0, 0.25]).unwrap();
+        assert!((d - 0.13).abs() < 1e-12, "{d}");
+        s.clear();
+        assert_eq!(s.tool_clearance([0.6, 0.0, 0.25]), None);
+    }
+
+    #[test]
+    fn tool_validation_and_config_round_trip() {
+        let mut s = Scene::default();
+        let rev = s.revision();
+        for bad in [
+            Tool {
+                length: -0.01,
+                ..Tool::DEFAULT
+            },
+            Tool {
+                radius: f64::NAN,
+                ..Tool::DEFAULT
+            },
+            Tool {
+                length: 1.5,
+                ..Tool::DEFAULT
+            },
+        ] {
+            assert!(matches!(
+                s.set_tool(bad),
+                Err(SceneError::BadValue { field, .. }) if field.starts_with("tool.")
+            ));
+            let c = SceneConfig {
+                tool: bad,
+                ..SceneConfig::default()
+            };
+            assert!(c.validate().is_err());
+        }
+        assert_eq!(s.revision(), rev);
+        let tool = Tool {
+            length: 0.2,
+            radius: 0.04,
+        };
+        s.set_tool(tool).unwrap();
+        assert_eq!(s.revision(), rev + 1);
+        let back = Scene::new(&s.to_config()).unwrap();
+        assert_eq!(back.tool(), &tool);
+        // Configurations without a tool still load; a partial tool takes the
+        // other default; unknown keys are refused.
+        let c: SceneConfig = serde_json::from_str(r#"{"table_z": 0.0}"#).unwrap();
+        assert_eq!(c.tool, Tool::DEFAULT);
+        let c: SceneConfig = serde_json::from_str(r#"{"tool": {"length": 0.1}}"#).unwrap();
+        assert_eq!((c.tool.length, c.tool.radius), (0.1, 0.03));
+        assert!(serde_json::from_str::<SceneConfig>(r#"{"tool": {"lenght": 0.1}}"#).is_err());
     }
 }

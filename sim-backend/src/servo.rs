@@ -161,17 +161,7 @@ impl ServoModel {
         if !(dt > 0.0 && dt.is_finite()) {
             return;
         }
-        // Bitwise comparison: NaN (the initial value) never matches.
-        if self.transition.dt.to_bits() != dt.to_bits() {
-            let t = Transition::new(&self.params, dt);
-            let finite = [t.ee, t.ev, t.ve, t.vv].iter().all(|v| v.is_finite());
-            self.transition = if self.params.is_physical() && finite {
-                t
-            } else {
-                // Invalid parameters: freeze rather than fill the state with NaN.
-                Transition::frozen(dt)
-            };
-        }
+        self.update_transition(dt);
         let t = self.transition;
         for i in 0..NUM_JOINTS {
             let u = setpoint[i];
@@ -183,6 +173,83 @@ impl ServoModel {
             let v = self.velocity[i];
             self.position[i] = u + (t.ee * e + t.ev * v);
             self.velocity[i] = t.ve * e + t.vv * v;
+        }
+    }
+
+    /// Advances the servo by `dt` seconds while the setpoint moves along the
+    /// cubic that starts at `from` with rate `from_rate` and ends at `to`
+    /// with rate `to_rate` (per joint, radians and rad/s: the Hermite segment
+    /// over `dt`), exactly: the response of the continuous model, not a
+    /// zero-order hold.
+    ///
+    /// The model is linear, so with the polynomial particular solution
+    /// `x_p = u − α·u' + (α² − β)·u'' + (2αβ − α³)·u'''` (`α = 2ζ/ω`,
+    /// `β = 1/ω²`) of `β·ẍ + α·ẋ + x = u`, the difference `x − x_p` obeys the
+    /// unforced equation and goes through the same exact transition as
+    /// [`ServoModel::step`]. A setpoint sampled every `dt` and joined by such
+    /// cubics follows a smooth reference to third order in `dt`, so a coarse
+    /// step (milliseconds to tens of them) simulates a smooth joint reference
+    /// about as well as stepping at the control rate does.
+    ///
+    /// With `to == from` and zero rates this is [`ServoModel::step`]. A `dt`
+    /// that is not finite and positive leaves the state unchanged; a joint
+    /// whose segment is not finite holds its position with zero velocity.
+    pub fn step_cubic(
+        &mut self,
+        from: &Joints,
+        from_rate: &Joints,
+        to: &Joints,
+        to_rate: &Joints,
+        dt: f64,
+    ) {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return;
+        }
+        self.update_transition(dt);
+        let t = self.transition;
+        if t == Transition::frozen(dt) {
+            self.velocity = [0.0; NUM_JOINTS];
+            return;
+        }
+        let omega = self.params.natural_frequency();
+        let (alpha, beta) = (2.0 * self.params.damping / omega, 1.0 / (omega * omega));
+        let c2 = alpha * alpha - beta;
+        let c3 = 2.0 * alpha * beta - alpha * alpha * alpha;
+        for i in 0..NUM_JOINTS {
+            let (p0, m0, p1, m1) = (from[i], from_rate[i], to[i], to_rate[i]);
+            if !(p0.is_finite() && m0.is_finite() && p1.is_finite() && m1.is_finite()) {
+                self.velocity[i] = 0.0;
+                continue;
+            }
+            // The Hermite segment's second derivative at both ends and its
+            // (constant) third derivative.
+            let slope = (p1 - p0) / dt;
+            let a0 = (6.0 * slope - 4.0 * m0 - 2.0 * m1) / dt;
+            let a1 = (-6.0 * slope + 2.0 * m0 + 4.0 * m1) / dt;
+            let jerk = (6.0 * (m0 + m1) - 12.0 * slope) / (dt * dt);
+            let xp0 = p0 - alpha * m0 + c2 * a0 + c3 * jerk;
+            let vp0 = m0 - alpha * a0 + c2 * jerk;
+            let xp1 = p1 - alpha * m1 + c2 * a1 + c3 * jerk;
+            let vp1 = m1 - alpha * a1 + c2 * jerk;
+            let e = self.position[i] - xp0;
+            let v = self.velocity[i] - vp0;
+            self.position[i] = xp1 + (t.ee * e + t.ev * v);
+            self.velocity[i] = vp1 + (t.ve * e + t.vv * v);
+        }
+    }
+
+    /// Recomputes the transition when `dt` changed (`dt` finite and positive).
+    fn update_transition(&mut self, dt: f64) {
+        // Bitwise comparison: NaN (the initial value) never matches.
+        if self.transition.dt.to_bits() != dt.to_bits() {
+            let t = Transition::new(&self.params, dt);
+            let finite = [t.ee, t.ev, t.ve, t.vv].iter().all(|v| v.is_finite());
+            self.transition = if self.params.is_physical() && finite {
+                t
+            } else {
+                // Invalid parameters: freeze rather than fill the state with NaN.
+                Transition::frozen(dt)
+            };
         }
     }
 
@@ -401,6 +468,120 @@ mod tests {
             (lag - (p.steady_lag(speed) - speed * dt / 2.0)).abs() < 1e-3 * lag,
             "{lag}"
         );
+    }
+
+    /// A cubic setpoint `u(τ) = c0 + c1 τ + c2 τ² + c3 τ³` and its rate.
+    fn cubic(c: [f64; 4], t: f64) -> (f64, f64) {
+        (
+            c[0] + t * (c[1] + t * (c[2] + t * c[3])),
+            c[1] + t * (2.0 * c[2] + 3.0 * t * c[3]),
+        )
+    }
+
+    /// Fine RK4 of the continuous model under a moving setpoint `u(t)`.
+    fn rk4_moving(p: &ServoParams, x0: f64, v0: f64, u: impl Fn(f64) -> f64, t: f64) -> (f64, f64) {
+        let w = p.natural_frequency();
+        let z = p.damping;
+        let f = |s: f64, x: f64, v: f64| (v, w * w * (u(s) - x) - 2.0 * z * w * v);
+        let steps = 20_000;
+        let h = t / steps as f64;
+        let (mut x, mut v) = (x0, v0);
+        for k in 0..steps {
+            let s = k as f64 * h;
+            let (k1x, k1v) = f(s, x, v);
+            let (k2x, k2v) = f(s + h / 2.0, x + h / 2.0 * k1x, v + h / 2.0 * k1v);
+            let (k3x, k3v) = f(s + h / 2.0, x + h / 2.0 * k2x, v + h / 2.0 * k2v);
+            let (k4x, k4v) = f(s + h, x + h * k3x, v + h * k3v);
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        (x, v)
+    }
+
+    #[test]
+    fn step_cubic_is_exact_for_a_cubic_setpoint() {
+        for damping in [0.5, 1.0, 2.0] {
+            let p = params(damping);
+            let c = [0.3, -2.0, 15.0, -120.0];
+            for dt in [0.001, 0.01, 0.05] {
+                let (u0, m0) = cubic(c, 0.0);
+                let (u1, m1) = cubic(c, dt);
+                let mut s = ServoModel::new(p, [0.1; 6]);
+                s.velocity = [0.7; 6];
+                s.step_cubic(&[u0; 6], &[m0; 6], &[u1; 6], &[m1; 6], dt);
+                let (x, v) = rk4_moving(&p, 0.1, 0.7, |t| cubic(c, t).0, dt);
+                assert!((s.position()[0] - x).abs() < 1e-11, "ζ {damping} dt {dt}");
+                assert!((s.velocity()[0] - v).abs() < 1e-8, "ζ {damping} dt {dt}");
+            }
+        }
+    }
+
+    #[test]
+    fn step_cubic_with_a_constant_setpoint_is_step() {
+        let target = [1.0, -0.5, 0.3, 2.0, -1.0, 0.7];
+        let mut a = ServoModel::new(ServoParams::default(), [0.2; 6]);
+        let mut b = a;
+        for _ in 0..50 {
+            a.step(&target, 0.004);
+            b.step_cubic(&target, &[0.0; 6], &target, &[0.0; 6], 0.004);
+        }
+        for i in 0..6 {
+            assert!((a.position()[i] - b.position()[i]).abs() < 1e-12);
+            assert!((a.velocity()[i] - b.velocity()[i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn coarse_cubic_steps_follow_a_smooth_reference_like_fine_steps() {
+        // A smooth joint reference, sampled every 10 ms with central-difference
+        // rates, against 1 ms steps of the same continuous input.
+        let p = ServoParams::default();
+        let r = |t: f64| 0.4 * (3.0 * t).sin() + 0.1 * (7.0 * t).cos();
+        let (fine_dt, coarse_dt) = (0.001, 0.01);
+        let mut fine = ServoModel::new(p, [r(0.0); 6]);
+        let mut coarse = fine;
+        let mut worst: f64 = 0.0;
+        for k in 0..100 {
+            let t0 = k as f64 * coarse_dt;
+            let rate = |t: f64| (r(t + coarse_dt) - r(t - coarse_dt)) / (2.0 * coarse_dt);
+            let (u0, u1) = (r(t0), r(t0 + coarse_dt));
+            let (m0, m1) = (rate(t0), rate(t0 + coarse_dt));
+            coarse.step_cubic(&[u0; 6], &[m0; 6], &[u1; 6], &[m1; 6], coarse_dt);
+            for j in 0..10 {
+                let a = t0 + j as f64 * fine_dt;
+                let b = a + fine_dt;
+                let d = |t: f64| (r(t + 1e-6) - r(t - 1e-6)) / 2e-6;
+                fine.step_cubic(&[r(a); 6], &[d(a); 6], &[r(b); 6], &[d(b); 6], fine_dt);
+            }
+            worst = worst.max((fine.position()[0] - coarse.position()[0]).abs());
+        }
+        assert!(worst < 2e-5, "{worst}");
+    }
+
+    #[test]
+    fn step_cubic_refuses_bad_input_like_step() {
+        let mut s = ServoModel::new(ServoParams::default(), [0.5; 6]);
+        s.step(&[1.0; 6], 0.001);
+        let before = s;
+        for dt in [0.0, -0.001, f64::NAN] {
+            s.step_cubic(&[1.0; 6], &[0.0; 6], &[2.0; 6], &[1.0; 6], dt);
+            assert_eq!(s, before);
+        }
+        let mut to = [2.0; 6];
+        to[1] = f64::INFINITY;
+        s.step_cubic(&[1.0; 6], &[0.0; 6], &to, &[0.0; 6], 0.001);
+        assert_eq!(s.position()[1], before.position()[1]);
+        assert_eq!(s.velocity()[1], 0.0);
+        let mut frozen = ServoModel::new(
+            ServoParams {
+                bandwidth_hz: -1.0,
+                ..ServoParams::default()
+            },
+            [0.5; 6],
+        );
+        frozen.step_cubic(&[1.0; 6], &[3.0; 6], &[2.0; 6], &[3.0; 6], 0.01);
+        assert_eq!(frozen.position(), [0.5; 6]);
+        assert_eq!(frozen.velocity(), [0.0; 6]);
     }
 
     #[test]

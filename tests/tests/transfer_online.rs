@@ -22,7 +22,7 @@ use mimic_tests::{Daemon, REPLY_TIMEOUT, send_ok};
 
 /// Largest distance allowed between the online and the offline observation of
 /// one way point, pixels.
-const MATCH_PX: f64 = 1.5;
+const MATCH_PX: f64 = 1.0;
 
 fn connect(daemon: &Daemon, spec: Option<TrajectorySpec>) -> OnlineRobot {
     OnlineRobot::connect(daemon.prefix(), spec, OnlineOptions::default()).unwrap()

@@ -121,17 +121,23 @@ pub enum Command {
     /// 2. trains the human model on SYNTHETIC obstacle-avoidance demonstrations
     ///    (50 table movements around obstacles, "filmed" by the daemon's own
     ///    camera configuration), in image pixels;
-    /// 3. runs continual transfer online through the daemon over --constraints
-    ///    obstacle sizes and positions (default 10): the robot calibrates on
-    ///    the 4 workspace corners, then for each obstacle tries trajectories
-    ///    until what its camera sees matches the human path and clears the
-    ///    obstacle, remembering every solution for the next one;
-    /// 4. runs the paper's tree Q-learning offline (in-process simulator, same
-    ///    camera and scene) on the first constraint, for its Q-tree;
-    /// 5. prints one line per constraint while it runs (stderr), then the table
-    ///    (constraint, trials, reward, Hausdorff distance, clearance, solved)
-    ///    and the summary, writes the figures and the robot model to --out,
-    ///    and shuts the daemon down (also on errors and Ctrl-C).
+    /// 3. draws --constraints scenes (default 8) from --seed, the kind the
+    ///    evaluation measures: start and end anywhere in the workspace, at
+    ///    least 0.22 m apart, an obstacle of radius 20-50 mm across the line
+    ///    on either side;
+    /// 4. runs continual transfer online through the daemon over them: the
+    ///    robot calibrates on the 4 workspace corners, then for each scene
+    ///    tries trajectories until what its camera sees matches the human
+    ///    path and clears the obstacle, remembering every solution for the
+    ///    next one;
+    /// 5. runs the paper's tree Q-learning offline (in-process simulator, same
+    ///    camera and scene) on the first scene of the same set, for its Q-tree;
+    /// 6. prints one line per constraint while it runs (stderr), then the table
+    ///    (scene, trials, reward, Hausdorff distance, clearance, solved; and
+    ///    per scene where its search started and the simulator's truth of its
+    ///    best trial: start and end errors, clearance, Hausdorff, solved) and
+    ///    the summary, writes the figures and the robot model to --out, and
+    ///    shuts the daemon down (also on errors and Ctrl-C).
     ///
     /// Files in --out (default `mimic-demo-out` in the current directory,
     /// created if missing): transfer-constraints.png (per constraint the human
@@ -141,9 +147,9 @@ pub enum Command {
     /// Fig. 22), robot-model.json (the robot's learned DCS).
     ///
     /// --json prints one object: the transfer report (`constraints`,
-    /// `summary`) plus `human`, `paper_offline`, `daemon`, `files`, `wall_s`.
-    /// Exit code 1 also when a constraint stays unsolved (the report is
-    /// printed).
+    /// `summary`) plus `human`, `scenes`, `paper_offline`, `daemon`, `files`,
+    /// `wall_s`. Exit code 1 also when a constraint stays unsolved, by the
+    /// robot's test or by the truth (the report is printed).
     #[command(verbatim_doc_comment, after_help = EXIT_CODES)]
     Demo(DemoArgs),
     /// Record a running daemon to an MCAP file, without losing a cycle
@@ -306,11 +312,11 @@ pub struct DemoArgs {
     /// Directory for the figures and the robot model (created if missing).
     #[arg(long, value_name = "DIR", default_value = "mimic-demo-out")]
     pub out: PathBuf,
-    /// Obstacle sizes and positions to learn, in order.
-    #[arg(long, value_name = "N", default_value_t = 10,
+    /// Scenes to learn, in order (drawn from --seed).
+    #[arg(long, value_name = "K", default_value_t = 8,
           value_parser = clap::value_parser!(u16).range(1..=40))]
     pub constraints: u16,
-    /// Seed of the learners' random choices.
+    /// Seed of the scenes and of the learners' random choices.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
     /// Print one JSON object with the results instead of the text report.

@@ -573,19 +573,25 @@ fn demo_learns_the_obstacles_with_a_child_daemon_and_in_process() {
     let out = dir.join("text");
     let r = mimic(&["demo", "--constraints", "2", "--out", out.to_str().unwrap()]);
     assert_eq!(r.code(), 0, "{}\n{}", r.stdout, r.stderr);
+    let text_stderr = r.stderr.clone();
     for needle in [
         "mimicd child process",
         "SYNTHETIC",
         "constraint",
         "Hausdorff",
         "clearance",
+        "scenes       2 drawn from seed 1",
         "solved              2/2",
+        "search started",
+        "truth solved        2/2",
         "including the 4 calibration moves",
         "paper learner, offline, first constraint:",
         "stopped cleanly",
+        "result       all 2 scenes solved, by the robot's test and by the truth",
     ] {
         assert!(r.stdout.contains(needle), "no '{needle}' in:\n{}", r.stdout);
     }
+    assert!(!r.stdout.contains("NOT SOLVED"), "{}", r.stdout);
     assert!(r.stderr.contains("[2/2]"), "no progress in:\n{}", r.stderr);
     for file in [
         "robot-model.json",
@@ -603,7 +609,7 @@ fn demo_learns_the_obstacles_with_a_child_daemon_and_in_process() {
         "--in-process",
         "--json",
         "--constraints",
-        "1",
+        "2",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -611,8 +617,26 @@ fn demo_learns_the_obstacles_with_a_child_daemon_and_in_process() {
     let v = r.json();
     assert_eq!(v["daemon"]["kind"], "in-process");
     let constraints = v["constraints"].as_array().unwrap();
-    assert_eq!(constraints.len(), 1);
-    assert_eq!(constraints[0]["solved"], true);
+    assert_eq!(constraints.len(), 2);
+    for c in constraints {
+        assert_eq!(c["solved"], true, "{c}");
+        assert_eq!(c["truth"]["solved"], true, "{c}");
+        assert!(c["start"]["used"].is_string(), "{c}");
+    }
+    assert_eq!(v["summary"]["truth_solved_fraction"], 1.0);
+    assert_eq!(v["unsolved"].as_array().map(Vec::len), Some(0));
+    // The scenes come from the seed's scene set: each its own start and end,
+    // the same for the same seed (the text run above drew them too).
+    let scenes = v["scenes"]["constraints"].as_array().unwrap();
+    assert_eq!(v["scenes"]["seed"], 1);
+    assert_eq!(scenes.len(), 2);
+    assert_ne!(scenes[0]["start"], scenes[1]["start"]);
+    assert_ne!(scenes[0]["end"], scenes[1]["end"]);
+    for (s, c) in scenes.iter().zip(constraints) {
+        assert_eq!(s["name"], c["name"]);
+        let name = s["name"].as_str().unwrap();
+        assert!(text_stderr.contains(name), "no '{name}' in:\n{text_stderr}");
+    }
     assert_eq!(v["summary"]["calibration_trials"], 4);
     assert!(v["summary"]["first_trials"].as_u64().unwrap() >= 5);
     assert!(v["paper_offline"]["trials"].as_u64().unwrap() >= 1);

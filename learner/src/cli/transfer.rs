@@ -10,7 +10,9 @@ use clap::Args;
 use mimic_learner::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOptions, TransferError};
 use mimic_learner::transfer::human::{CsvUnit, HumanSource};
-use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
+use mimic_learner::transfer::human::{
+    ImageFitOptions, spread_table_options, synthetic_image_model,
+};
 use mimic_learner::transfer::memory::RobotModel;
 use mimic_learner::transfer::offline::{CameraNudge, CellConditions};
 use mimic_learner::transfer::online::OnlineOptions;
@@ -105,8 +107,9 @@ pub struct ImageModelArgs {
     /// Seed of the synthetic demonstrations and of the fit.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Number of synthetic demonstrations.
-    #[arg(long, value_name = "N", default_value_t = 50)]
+    /// Number of synthetic demonstrations (start and end spread over the
+    /// workspace, the obstacle on either side of the line).
+    #[arg(long, value_name = "N", default_value_t = 800)]
     pub count: usize,
 }
 
@@ -615,7 +618,7 @@ pub fn image_model(a: &ImageModelArgs) -> Result<()> {
     let table = TableObstacleOptions {
         count: a.count,
         seed: a.seed,
-        ..TableObstacleOptions::default()
+        ..spread_table_options()
     };
     let fit = ImageFitOptions {
         seed: a.seed,
@@ -724,7 +727,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     let plane_z = mimic_sim::EePlane::DEFAULT.z() + SceneConfig::default().marker.offset;
     let table = TableObstacleOptions {
         seed: a.human_seed,
-        ..TableObstacleOptions::default()
+        ..spread_table_options()
     };
     let fit = ImageFitOptions {
         seed: a.human_seed,

@@ -135,6 +135,22 @@ impl<'a> RgbImage<'a> {
         self.data.get(start..start + 3 * self.width)
     }
 
+    /// The part of this image in columns `col..col + width` and rows
+    /// `row..row + height`, as an image of its own that borrows the same data
+    /// (nothing is copied; pixel (0, 0) of the crop is pixel (`col`, `row`)
+    /// here). `None` when the rectangle is empty or not inside the image.
+    pub fn crop(&self, col: usize, row: usize, width: usize, height: usize) -> Option<Self> {
+        if width == 0
+            || height == 0
+            || col.checked_add(width)? > self.width
+            || row.checked_add(height)? > self.height
+        {
+            return None;
+        }
+        let start = row * self.stride + 3 * col;
+        RgbImage::new(width, height, self.stride, self.data.get(start..)?).ok()
+    }
+
     /// The colour of pixel (`col`, `row`) as `[r, g, b]`, or `None` outside the image.
     pub fn pixel(&self, col: usize, row: usize) -> Option<[u8; 3]> {
         if col >= self.width {

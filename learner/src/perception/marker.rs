@@ -721,4 +721,4 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

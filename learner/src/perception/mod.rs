@@ -8,6 +8,9 @@
 //!   the connected components and reports the largest one's centroid as an
 //!   [`Observation`] with an honest [`TrackStatus`]; [`MarkerTracker::find_blobs`]
 //!   lists the components of any colour (the four corner dots of a snapshot).
+//! - [`window`]: [`MarkerTracker::track_window`] searches one rectangle of a
+//!   frame; [`WindowTracker`] follows the marker through a sequence in a window
+//!   around where the last frames saw it, with the whole frame as the fallback.
 //! - [`homography`]: [`Homography`] (exact from four pairs, least squares from
 //!   more) and [`FourCornerMap`], the image ↔ table map the learner stores.
 //!
@@ -48,6 +51,7 @@
 pub mod homography;
 pub mod image;
 pub mod marker;
+pub mod window;
 
 pub use homography::{FourCornerMap, Homography, HomographyError, Point};
 pub use image::{Hsv, ImageError, MAX_SIDE, RgbImage, rgb_to_hsv};
@@ -55,3 +59,4 @@ pub use marker::{
     Blob, Connectivity, HueThreshold, MarkerError, MarkerTracker, Observation, PixelBox,
     TrackStatus, TrackerConfig,
 };
+pub use window::{WindowConfig, WindowCounts, WindowTracker};

@@ -37,6 +37,35 @@
 //! check guards the invariant that every point is inside the workspace).
 //!
 //! Constraints per demo: `obstacle_x, obstacle_y, obstacle_r` (metres).
+//!
+//! # Spread start and end (an option; the default is as above)
+//! With [`TableObstacleOptions::endpoints`] = [`Endpoints::Spread`] the start
+//! and the end are drawn uniformly in the workspace (inset by the 1 cm edge
+//! margin), again until they are at least `min_length_m` apart: movements of
+//! every direction, length and place. "Left" and "right" are then those of the
+//! movement seen from above (z up): the obstacle's across shift is toward the
+//! right of start → end and the hand goes round on the left. For the nominal
+//! movement (toward +y) right is +x and left −x, so the two modes agree. A
+//! spread draw is also drawn again when the obstacle's disc leaves the
+//! workspace. A short movement past a big obstacle can bring the obstacle
+//! close to the start or the end: the hand then keeps at most 0.8 of the room
+//! between the obstacle's rim and the nearer of them (instead of `c`), and a
+//! draw with less than 1 cm to keep, or whose via point cannot be moved out
+//! far enough, is drawn again.
+//!
+//! [`TableObstacleOptions::across`] says how far off the line the obstacle
+//! stands: [`Across::Metres`] (the default, [`ACROSS_RANGE`] as above) or
+//! [`Across::RadiusFraction`], a shift of `f·r` toward the right, `f` uniform
+//! in a range: a person goes round an obstacle on the side away from its
+//! offset, so `f ≥ 0` (e.g. `[0, 0.6]`) gives demos of obstacles up to about
+//! half their radius off the line, all passed on the left (a slightly
+//! negative lower end, as in the transfer learner's
+//! `transfer::human::spread_table_options`, puts an obstacle on the line
+//! inside the demos' range rather than on its edge).
+//!
+//! The default options draw exactly the numbers they drew before these
+//! options existed (the same random stream, used in the same order), so the
+//! default data is unchanged.
 
 use super::minjerk::ViaPath;
 use super::{SynthError, frame_times, gauss};
@@ -66,6 +95,43 @@ pub const CLEARANCE_RANGE: [f64; 2] = [0.04, 0.06];
 pub const ENDPOINT_JITTER_M: f64 = 0.005;
 /// The constraint names, in column order.
 pub const CONSTRAINT_NAMES: [&str; 3] = ["obstacle_x", "obstacle_y", "obstacle_r"];
+/// The smallest start–end distance [`Endpoints::Spread`] allows, metres.
+pub const SPREAD_MIN_LENGTH_RANGE: [f64; 2] = [0.05, 0.6];
+
+/// Where the start and the end are.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Endpoints {
+    /// Near [`NOMINAL_START`] and [`NOMINAL_END`] (jittered by
+    /// [`ENDPOINT_JITTER_M`]). The default.
+    #[default]
+    Nominal,
+    /// Uniform in the workspace (inset by 1 cm), at least `min_length_m` apart
+    /// (in [`SPREAD_MIN_LENGTH_RANGE`]).
+    Spread {
+        /// The smallest start–end distance, metres.
+        min_length_m: f64,
+    },
+}
+
+/// How far the obstacle's centre is off the straight start–end line, toward
+/// the right of start → end seen from above (the side the hand does not go
+/// round; +x for the nominal movement).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Across {
+    /// Uniform in `[min, max]` metres, within [−0.1, 0.1]. The default is
+    /// [`ACROSS_RANGE`].
+    Metres([f64; 2]),
+    /// `f·r`, `f` uniform in `[min, max]`, within [−1, 1] (`r` the radius).
+    RadiusFraction([f64; 2]),
+}
+
+impl Default for Across {
+    fn default() -> Self {
+        Self::Metres(ACROSS_RANGE)
+    }
+}
 
 /// Distance the noise-free path keeps from the workspace's edge, metres.
 const EDGE_MARGIN: f64 = 0.01;
@@ -73,6 +139,12 @@ const EDGE_MARGIN: f64 = 0.01;
 const MAX_TRIES: usize = 1000;
 /// Samples of the dense path used to measure its closest approach.
 const DENSE: usize = 400;
+/// [`Endpoints::Spread`]: the share of the room between the obstacle's rim and
+/// the nearer of start and end that the clearance may take.
+const SQUEEZE: f64 = 0.8;
+/// [`Endpoints::Spread`]: the smallest clearance a squeezed movement keeps,
+/// metres (less room is drawn again).
+const MIN_SQUEEZED_CLEARANCE: f64 = 0.01;
 
 /// What to generate.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -86,6 +158,11 @@ pub struct TableObstacleOptions {
     pub noise_m: f64,
     /// Tracker frame rate, frames/s, in [5, 1000]. Default 30.
     pub fps: f64,
+    /// Where the start and end are. Default [`Endpoints::Nominal`].
+    pub endpoints: Endpoints,
+    /// How far off the line the obstacle stands. Default
+    /// [`Across::Metres`]`(`[`ACROSS_RANGE`]`)`.
+    pub across: Across,
 }
 
 impl Default for TableObstacleOptions {
@@ -95,6 +172,8 @@ impl Default for TableObstacleOptions {
             seed: 1,
             noise_m: 0.001,
             fps: 30.0,
+            endpoints: Endpoints::Nominal,
+            across: Across::default(),
         }
     }
 }
@@ -123,17 +202,60 @@ impl TableObstacleOptions {
                 allowed: "[5, 1000] frames/s",
             });
         }
+        if let Endpoints::Spread { min_length_m } = self.endpoints
+            && !(SPREAD_MIN_LENGTH_RANGE[0]..=SPREAD_MIN_LENGTH_RANGE[1]).contains(&min_length_m)
+        {
+            return Err(SynthError::BadOption {
+                field: "endpoints.spread.min_length_m",
+                value: min_length_m,
+                allowed: "[0.05, 0.6] m",
+            });
+        }
+        let (field, [lo, hi], limit, allowed) = match self.across {
+            Across::Metres(r) => ("across.metres", r, 0.1, "[-0.1, 0.1] m with min <= max"),
+            Across::RadiusFraction(r) => {
+                ("across.radius_fraction", r, 1.0, "[-1, 1] with min <= max")
+            }
+        };
+        for value in [lo, hi] {
+            if !(value >= -limit && value <= limit && lo <= hi) {
+                return Err(SynthError::BadOption {
+                    field,
+                    value,
+                    allowed,
+                });
+            }
+        }
         Ok(())
     }
 
     /// The line that labels a set made with these options as synthetic.
+    /// (The default options give the line they gave before
+    /// [`Self::endpoints`] and [`Self::across`] existed.)
     pub fn comment(&self) -> String {
-        format!(
+        let mut line = format!(
             "SYNTHETIC DATA: generated by mimic-learner (synth::table), not recorded from a person: \
              planar obstacle avoidance on the table, minimum-jerk path round the obstacle at \
              radius + 4-6 cm, {} demos, seed {}, tracker noise {} m, {} frames/s, positions in m",
             self.count, self.seed, self.noise_m, self.fps
-        )
+        );
+        if let Endpoints::Spread { min_length_m } = self.endpoints {
+            line.push_str(&format!(
+                ", start and end spread over the workspace at least {min_length_m} m apart"
+            ));
+        }
+        match self.across {
+            Across::Metres(r) if r == ACROSS_RANGE => {}
+            Across::Metres([lo, hi]) => {
+                line.push_str(&format!(", obstacle {lo} to {hi} m off the line"));
+            }
+            Across::RadiusFraction([lo, hi]) => {
+                line.push_str(&format!(
+                    ", obstacle {lo} to {hi} radii off the line away from the side passed"
+                ));
+            }
+        }
+        line
     }
 }
 
@@ -167,38 +289,75 @@ fn closest_approach(path: &ViaPath, c: Vector3<f64>) -> f64 {
 }
 
 /// Draws one movement, or `None` when it leaves the workspace (drawn again).
-fn draw(rng: &mut ChaCha8Rng, fps: f64) -> Result<Option<Drawn>, SynthError> {
+/// The default options draw the same numbers in the same order as before
+/// [`TableObstacleOptions::endpoints`] and [`TableObstacleOptions::across`]
+/// existed.
+fn draw(rng: &mut ChaCha8Rng, opts: &TableObstacleOptions) -> Result<Option<Drawn>, SynthError> {
     let jitter = |rng: &mut ChaCha8Rng, p: [f64; 2]| {
         [
             p[0] + ENDPOINT_JITTER_M * gauss(rng),
             p[1] + ENDPOINT_JITTER_M * gauss(rng),
         ]
     };
-    let start = v3(jitter(rng, NOMINAL_START));
-    let end = v3(jitter(rng, NOMINAL_END));
+    let (start, end) = match opts.endpoints {
+        Endpoints::Nominal => (v3(jitter(rng, NOMINAL_START)), v3(jitter(rng, NOMINAL_END))),
+        Endpoints::Spread { .. } => {
+            let xs = [WORKSPACE_X[0] + EDGE_MARGIN, WORKSPACE_X[1] - EDGE_MARGIN];
+            let ys = [WORKSPACE_Y[0] + EDGE_MARGIN, WORKSPACE_Y[1] - EDGE_MARGIN];
+            let start = [uniform(rng, xs), uniform(rng, ys)];
+            let end = [uniform(rng, xs), uniform(rng, ys)];
+            (v3(start), v3(end))
+        }
+    };
     let r = uniform(rng, RADIUS_RANGE);
     let p = uniform(rng, ALONG_RANGE);
-    let s = uniform(rng, ACROSS_RANGE);
+    let s = match opts.across {
+        Across::Metres(range) => uniform(rng, range),
+        Across::RadiusFraction(range) => r * uniform(rng, range),
+    };
     let c = uniform(rng, CLEARANCE_RANGE);
     let stretch = 1.0 + 0.05 * (2.0 * rng.random::<f64>() - 1.0);
     let a = (end - start).norm();
+    if let Endpoints::Spread { min_length_m } = opts.endpoints
+        && (a.is_nan() || a < min_length_m)
+    {
+        return Ok(None);
+    }
     let along = (end - start) / a;
-    // Across the line, toward +x (the detour goes the other way, toward −x).
+    // Across the line, to the right of start → end seen from above: toward +x
+    // for the nominal movement (the detour goes the other way, to the left).
     let mut across = Vector3::new(along.y, -along.x, 0.0);
-    if across.x < 0.0 {
+    if opts.endpoints == Endpoints::Nominal && across.x < 0.0 {
         across = -across;
     }
     let centre = start + along * (p * a) + across * s;
-    let keep = r + c;
+    let spread = matches!(opts.endpoints, Endpoints::Spread { .. });
+    if spread && !inside([centre.x, centre.y], r) {
+        return Ok(None);
+    }
+    let mut keep = r + c;
+    if spread {
+        // Squeezed between the obstacle and the start or end, the hand keeps
+        // what room there is.
+        let room = (start - centre).norm().min((end - centre).norm()) - r;
+        if SQUEEZE * room < MIN_SQUEEZED_CLEARANCE {
+            return Ok(None);
+        }
+        keep = r + c.min(SQUEEZE * room);
+    }
     let mut offset = keep;
     let mut path = ViaPath::optimal(start, centre - across * offset, end)?;
+    let mut short = keep - closest_approach(&path, centre);
     for _ in 0..30 {
-        let short = keep - closest_approach(&path, centre);
         if short <= 1e-4 {
             break;
         }
         offset += short;
         path = ViaPath::optimal(start, centre - across * offset, end)?;
+        short = keep - closest_approach(&path, centre);
+    }
+    if spread && short > 1e-4 {
+        return Ok(None);
     }
     let dense_inside = (0..=DENSE).all(|i| {
         let q = path.at(i as f64 / DENSE as f64);
@@ -208,7 +367,7 @@ fn draw(rng: &mut ChaCha8Rng, fps: f64) -> Result<Option<Drawn>, SynthError> {
         return Ok(None);
     }
     let duration = (0.9 + 1.0 * a) * stretch;
-    let t = frame_times(duration, fps);
+    let t = frame_times(duration, opts.fps);
     let points = t
         .iter()
         .map(|&ti| {
@@ -256,7 +415,7 @@ fn generate(
     for k in 0..opts.count {
         let mut drawn = None;
         for _ in 0..MAX_TRIES {
-            drawn = draw(&mut rng, opts.fps)?;
+            drawn = draw(&mut rng, opts)?;
             if drawn.is_some() {
                 break;
             }
@@ -411,6 +570,151 @@ mod tests {
         }
     }
 
+    const FINGERPRINTS: [u64; 3] = [
+        0xdc19_309e_fce0_46a1,
+        0xc62e_d036_f860_978c,
+        0x01b7_9b68_ae72_502d,
+    ];
+
+    /// FNV-1a over the bits of every number of a set, to pin the default data.
+    fn fingerprint(demos: &[PointDemo], table: &ConstraintTable) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for d in demos {
+            d.t.iter().for_each(|&t| eat(t));
+            d.points.iter().for_each(|p| p.iter().for_each(|&v| eat(v)));
+        }
+        table.values.iter().flatten().for_each(|&v| eat(v));
+        h
+    }
+
+    #[test]
+    fn the_default_data_is_what_it_was_before_the_spread_options() {
+        // The default options (and any with the default endpoints and across)
+        // draw what they drew before `endpoints` and `across` existed: these
+        // fingerprints were taken from the code before them.
+        let (d, t) = table_obstacle_demos(&TableObstacleOptions::default()).expect("demos");
+        let (td, tt) = table_obstacle_truth(&TableObstacleOptions::default()).expect("truth");
+        let o = TableObstacleOptions {
+            count: 300,
+            noise_m: 0.005,
+            seed: 9,
+            ..TableObstacleOptions::default()
+        };
+        let (d9, t9) = table_obstacle_demos(&o).expect("demos");
+        let got = [
+            fingerprint(&d, &t),
+            fingerprint(&td, &tt),
+            fingerprint(&d9, &t9),
+        ];
+        eprintln!("fingerprints {got:#018x?}");
+        assert_eq!(got, FINGERPRINTS);
+        assert!(!TableObstacleOptions::default().comment().contains("spread"));
+        // Option files written before them read as the defaults.
+        let read: TableObstacleOptions =
+            serde_json::from_str(r#"{"count": 7, "seed": 3}"#).expect("old options");
+        assert_eq!(
+            read,
+            TableObstacleOptions {
+                count: 7,
+                seed: 3,
+                ..TableObstacleOptions::default()
+            }
+        );
+        let spread: TableObstacleOptions = serde_json::from_str(
+            r#"{"endpoints": {"spread": {"min_length_m": 0.3}}, "across": {"radius_fraction": [0.0, 0.5]}}"#,
+        )
+        .expect("spread options");
+        assert_eq!(spread.endpoints, Endpoints::Spread { min_length_m: 0.3 });
+        assert_eq!(spread.across, Across::RadiusFraction([0.0, 0.5]));
+    }
+
+    fn spread() -> TableObstacleOptions {
+        TableObstacleOptions {
+            count: 300,
+            seed: 4,
+            endpoints: Endpoints::Spread { min_length_m: 0.22 },
+            across: Across::RadiusFraction([0.0, 0.6]),
+            ..TableObstacleOptions::default()
+        }
+    }
+
+    #[test]
+    fn spread_demos_cover_the_workspace_and_pass_left_of_the_line() {
+        let o = spread();
+        let (demos, table) = table_obstacle_truth(&o).expect("truth");
+        assert_eq!(
+            table_obstacle_truth(&o).expect("again"),
+            (demos.clone(), table.clone())
+        );
+        let (noisy, _) = table_obstacle_demos(&o).expect("demos");
+        assert!(o.comment().contains("spread") && o.comment().contains("radii"));
+        let (mut lengths, mut headings, mut fractions) = (Vec::new(), Vec::new(), Vec::new());
+        let mut squeezed = 0;
+        for ((d, c), n) in demos.iter().zip(&table.values).zip(&noisy) {
+            d.validate().expect("valid");
+            for p in d.points.iter().chain(&n.points) {
+                assert!(inside([p.x, p.y], 0.0), "{}: {p}", d.id);
+            }
+            assert!(inside([c[0], c[1]], c[2]), "{}: obstacle {c:?}", d.id);
+            let (s, e) = (d.points[0], d.points[d.len() - 1]);
+            let a = (e - s).norm();
+            let along = (e - s) / a;
+            // Left of start → end seen from above, and right.
+            let left = Vector3::new(-along.y, along.x, 0.0);
+            let to_c = Vector3::new(c[0], c[1], 0.0) - s;
+            let p = to_c.dot(&along) / a;
+            let f = -to_c.dot(&left) / c[2];
+            assert!(a >= 0.22, "{}: length {a}", d.id);
+            assert!((0.349..=0.651).contains(&p), "{}: along {p}", d.id);
+            assert!((-1e-9..=0.6 + 1e-9).contains(&f), "{}: across {f} r", d.id);
+            let at = d
+                .points
+                .iter()
+                .min_by(|p, q| dist(p, c).total_cmp(&dist(q, c)))
+                .expect("points");
+            let centre = Vector3::new(c[0], c[1], 0.0);
+            assert!(
+                (at - centre).dot(&left) > 0.0,
+                "{} passes on the right",
+                d.id
+            );
+            let clearance = dist(at, c) - c[2];
+            // The drawn clearance, or what room there is (at least 1 cm),
+            // less a little for the samples beside the closest point.
+            let room = dist(&s, c).min(dist(&e, c)) - c[2];
+            assert!(
+                clearance <= 0.065 && clearance >= (0.8 * room).min(0.04) - 0.005,
+                "{}: clearance {clearance}, room {room}",
+                d.id
+            );
+            if 0.8 * room < 0.04 {
+                squeezed += 1;
+            }
+            lengths.push(a);
+            headings.push(along.y.atan2(along.x));
+            fractions.push(f);
+        }
+        let lo = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = lengths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        eprintln!("spread lengths {lo:.3}..{hi:.3} m, {squeezed} of 300 squeezed");
+        assert!(lo < 0.25 && hi > 0.6, "lengths {lo}..{hi}");
+        // Every direction: each quarter turn has its share.
+        for q in 0..4 {
+            let a0 = -std::f64::consts::PI + f64::from(q) * std::f64::consts::FRAC_PI_2;
+            let count = headings
+                .iter()
+                .filter(|&&h| h >= a0 && h < a0 + std::f64::consts::FRAC_PI_2)
+                .count();
+            assert!(count > 30, "quarter {q}: {count} of 300");
+        }
+        assert!(fractions.iter().any(|&f| f < 0.05) && fractions.iter().any(|&f| f > 0.55));
+    }
+
     #[test]
     fn bad_options_are_refused_by_name() {
         for (o, field) in [
@@ -434,6 +738,27 @@ mod tests {
                     ..Default::default()
                 },
                 "fps",
+            ),
+            (
+                TableObstacleOptions {
+                    endpoints: Endpoints::Spread { min_length_m: 0.9 },
+                    ..Default::default()
+                },
+                "min_length_m",
+            ),
+            (
+                TableObstacleOptions {
+                    across: Across::RadiusFraction([0.5, 0.1]),
+                    ..Default::default()
+                },
+                "across.radius_fraction",
+            ),
+            (
+                TableObstacleOptions {
+                    across: Across::Metres([0.0, f64::NAN]),
+                    ..Default::default()
+                },
+                "across.metres",
             ),
         ] {
             let e = table_obstacle_demos(&o).expect_err("refused").to_string();

@@ -4,18 +4,71 @@
 //! the human hand".
 //!
 //! - [`HumanSource::Model`]: a [`HumanModel`] of 2-D points in pixels, trained
-//!   on image demos with the constraints `obstacle_u, obstacle_v, obstacle_r`
-//!   (the obstacle circle in the image, pixels; [`fit_image_model`]). It
-//!   generates the human path for each new obstacle.
+//!   on image demos with the obstacle described relative to the movement
+//!   ([`RELATIVE_CONSTRAINTS`], see below; [`fit_image_model`]). It generates
+//!   the human path for each new start, end and obstacle.
 //! - [`HumanSource::Csv`]: tracked human paths read from a CSV file
 //!   ([`load_csv`]), in pixels or in table metres (see [`CsvUnit`] for the
 //!   rule); table metres are mapped into the image by the four-corner map the
 //!   robot observed ([`FourCornerMap::to_image`]), never by a camera model.
+//!   The path is placed on the constraint's start and end (see
+//!   [`HumanSource::task`]).
 //!
 //! [`HumanSource::task`] turns either into the [`ImageTask`] the reward
 //! compares the robot with: the human path resampled to `N` points equally
-//! spaced in time (linear interpolation over each sample's `t`), with the
-//! required start and end and the obstacle circle.
+//! spaced in time (linear interpolation over each sample's `t`), from exactly
+//! the required start to exactly the required end, and the obstacle circle.
+//!
+//! # The obstacle relative to the movement (paper §2.5)
+//! "We define the relative position of the obstacle to the movement as simply
+//! p = B/A", A the distance from start to end. An image model describes the
+//! obstacle circle (centre `c`, radius `r`, pixels) relative to the straight
+//! line from the start `s` to the end `e` in the image, `d = e − s`,
+//! `A = |d|` ([`RelativeObstacle`]):
+//! - `obstacle_along` = `(c − s)·d / A²`: how far along the line the centre
+//!   is, as a fraction of A (the paper's p = B/A; 0 at the start, 1 at the
+//!   end);
+//! - `obstacle_across` = `(d_v (c_u − s_u) − d_u (c_v − s_v)) / A²`: the
+//!   centre's signed distance from the line, as a fraction of A, positive to
+//!   the LEFT of start → end as the image is seen on screen (u right, v
+//!   down; e.g. for a movement to the right, positive is up the image);
+//! - `obstacle_radius` = `r / A`.
+//!
+//! They do not change when the whole problem is turned or scaled in the
+//! image, so one model serves every start and end: the shape it generates is
+//! placed on them by rotation and scale (§2.4), and the paper's model "can
+//! thus be used to avoid any obstacle between the start and end positions
+//! regardless of orientation or movement scale". [`fit_image_model`] computes
+//! them for each training demo from its own first and last image point (the
+//! points the shape model's placement maps to the start and end, so training
+//! and generation measure the same line; tracker noise moves them by about a
+//! pixel). The camera's view is not as invariant: seen from the side and
+//! above, depth is foreshortened (by about 0.37 for the default camera), so
+//! demos of one relative constraint differ with their direction in the image
+//! and the model learns their mean; [`spread_table_options`] draws enough of
+//! them, and [`DEMO_CLEARANCE_PX`] leaves out those that cut the circle.
+//!
+//! A model file written before (constraints `obstacle_u, obstacle_v,
+//! obstacle_r`, the circle's absolute pixels, [`IMAGE_CONSTRAINTS`]) still
+//! works as it did (no mirroring, and only near the demos' own start and
+//! end); [`load_model`] logs a warning. `mimic-learner image-model --out FILE`
+//! makes a relative one.
+//!
+//! # Either side
+//! The demos of a model pass their obstacles on one side of the start → end
+//! line (its pass side: the side its mean shape bulges to), and a person goes
+//! round an obstacle on the side away from its offset; so the demos cover
+//! obstacles offset from the line away from the pass side, and toward it only
+//! as far as their offsets reach (`obstacle_across / obstacle_radius`, the
+//! offset in radii: the value 5 % of them reach, so that a few a hair over
+//! the line by tracker noise or perspective do not count). An obstacle offset
+//! further toward the pass side (beyond that, and beyond the line) is the
+//! mirror image of a covered problem:
+//! [`HumanSource::task`] reflects it about the start → end line (the start
+//! and end stay; `obstacle_across` changes sign), generates, and reflects the
+//! path back, so the human goes round the other side. A reflection is one of
+//! the changes of "orientation" the paper's relative constraints generalise
+//! over.
 //!
 //! # Synthetic image demos
 //! Where no human was filmed, [`image_demos`] films the SYNTHETIC table-plane
@@ -27,7 +80,13 @@
 //! [`RIM_POINTS`] projected rim points. The camera model is used only here, to
 //! make data as if the human had been filmed by the robot's camera; the learner
 //! itself never uses it. [`synthetic_image_model`] does the whole chain:
-//! synthetic demos → image demos → [`fit_image_model`].
+//! synthetic demos → image demos → (the demos that clear their obstacle's
+//! image circle by [`DEMO_CLEARANCE_PX`]) → [`fit_image_model`]. The default
+//! table options have one nominal start and end; [`spread_table_options`]
+//! spreads them over the workspace and moves the obstacle up to 0.6 of its
+//! radius off the line, so that the model covers movements of any place,
+//! direction and length (≥ 0.22 m) with obstacles within half their radius of
+//! the line.
 
 // Errors are built on the cold path (loading a file, a bad request) and carry
 // names by value; their size does not matter.
@@ -41,7 +100,7 @@ use mimic_sim::Camera;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::reward::{ImageCircle, ImageTask};
+use super::reward::{ImageCircle, ImageTask, point_polyline_distance};
 use crate::demos::{self, ConstraintTable, DemoError, DemoSet, Location, PointDemo, ReadOptions};
 use crate::human::ShapeOptions;
 use crate::model::{
@@ -49,10 +108,18 @@ use crate::model::{
 };
 use crate::perception::FourCornerMap;
 use crate::synth::SynthError;
-use crate::synth::table::{self, TableObstacleOptions};
+use crate::synth::table::{self, Across, TableObstacleOptions};
 
-/// The constraint names of an image model, in order: the obstacle circle's
-/// centre (u, v) and radius, pixels.
+/// The constraint names of an image model, in order: the obstacle relative to
+/// the start → end line in the image (see the
+/// [module documentation](self#the-obstacle-relative-to-the-movement-paper-25)).
+pub const RELATIVE_CONSTRAINTS: [&str; 3] =
+    ["obstacle_along", "obstacle_across", "obstacle_radius"];
+
+/// The image obstacle columns [`image_demos`] writes, in order: the obstacle
+/// circle's centre (u, v) and radius, absolute pixels. Image model files
+/// written before [`RELATIVE_CONSTRAINTS`] have these constraints (they still
+/// work, see the [module documentation](self)).
 pub const IMAGE_CONSTRAINTS: [&str; 3] = ["obstacle_u", "obstacle_v", "obstacle_r"];
 
 /// The table constraint names [`image_demos`] converts, in the same order as
@@ -164,6 +231,33 @@ pub enum HumanError {
         /// The columns needed.
         needed: String,
     },
+    /// A human path has too few distinct points to be imitated.
+    #[error(
+        "{file}: human demo `{demo}` has {distinct} distinct point(s) in {samples} sample(s); a human path needs at least 3 (points closer than 1e-9 of the path's extent count as one): track the movement at more samples or choose another demo"
+    )]
+    TooFewPoints {
+        /// The file.
+        file: String,
+        /// The demo's id.
+        demo: String,
+        /// Its distinct points (counted up to 3).
+        distinct: usize,
+        /// Its samples.
+        samples: usize,
+    },
+    /// A human path ends where it starts, so it cannot be placed on a start and
+    /// end.
+    #[error(
+        "{file}: human demo `{demo}` ends where it starts, at ({}, {}) px, so it cannot be placed on the constraint's start and end (its first point goes to the start and its last to the end): give a path from its start to a different end", at[0], at[1]
+    )]
+    EndsCoincide {
+        /// The file (or constraints source).
+        file: String,
+        /// The demo's id.
+        demo: String,
+        /// Where it starts and ends, pixels.
+        at: [f64; 2],
+    },
     /// A request is malformed (way point count, non-finite start).
     #[error("{0}")]
     BadRequest(String),
@@ -264,19 +358,32 @@ impl HumanSource {
     ///   the file (`None` is allowed when the file holds one demo); ignored by
     ///   a model source.
     /// - `start_px`, `end_px`: where the robot must start and end, pixels; they
-    ///   become [`ImageTask::start`] and [`ImageTask::end`]. A model source
-    ///   generates its path from `start_px` to `end_px`; a CSV path is used as
-    ///   tracked.
+    ///   become [`ImageTask::start`] and [`ImageTask::end`], and the human path
+    ///   starts exactly at `start_px` and ends exactly at `end_px`:
+    ///   - a model source generates its path from `start_px` to `end_px`
+    ///     (the shape placed on them by rotation and scale, §2.4), for the
+    ///     obstacle relative to the line between them
+    ///     ([`RELATIVE_CONSTRAINTS`]), mirrored when the obstacle is on the
+    ///     side the demos did not cover (see the [module documentation](self));
+    ///   - a CSV path (pixels, or metres mapped by `map`) is placed on them by
+    ///     the similarity transform (rotation, uniform scale and translation)
+    ///     that takes its first point to `start_px` and its last to `end_px`,
+    ///     before resampling: its shape is kept, only turned, scaled and moved.
+    ///     A tracked path whose own ends are the constraint's is kept as it is
+    ///     (up to rounding).
     /// - `obstacle`: the obstacle circle, pixels, or none; it becomes
-    ///   [`ImageTask::obstacle`] and, for a model, the constraints
-    ///   `obstacle_u, obstacle_v, obstacle_r`.
+    ///   [`ImageTask::obstacle`] and, for a model, its constraints.
     /// - `map`: the robot's four-corner map, used only for a CSV in metres.
     /// - `n`: the way points of [`ImageTask::human`], ≥ 2, equally spaced in
     ///   time from the path's first to its last sample (linear interpolation
     ///   in `t`).
     ///
-    /// A model's warnings (a constraint outside its training range) are
-    /// logged.
+    /// Errors, besides a bad `n`, start, end or obstacle: a start and end that
+    /// coincide (nothing to place a path on); a CSV demo with fewer than 3
+    /// distinct points ([`HumanError::TooFewPoints`]) or whose first and last
+    /// points coincide ([`HumanError::EndsCoincide`]), each naming the file and
+    /// the demo. A model's warnings (a constraint outside its training range)
+    /// are logged.
     pub fn task(
         &self,
         demo: Option<usize>,
@@ -307,8 +414,11 @@ impl HumanSource {
                 c.center, c.radius
             )));
         }
-        let (t, points) = match self {
-            Self::Model(model) => generate_path(model, start_px, end_px, obstacle, n)?,
+        let (t, mut points) = match self {
+            Self::Model(model) => {
+                check_ends_apart(start_px, end_px)?;
+                generate_path(model, start_px, end_px, obstacle, n)?
+            }
             Self::Csv { demos, unit, file } => {
                 let index = match demo {
                     Some(k) => k,
@@ -344,9 +454,31 @@ impl HumanSource {
                         }
                     })
                     .collect::<Result<Vec<_>, _>>()?;
-                (d.t.clone(), points)
+                let placed = place_csv_path(&points, start_px, end_px).map_err(|e| match e {
+                    Unplaceable::TooFew(distinct) => HumanError::TooFewPoints {
+                        file: file.clone(),
+                        demo: d.id.clone(),
+                        distinct,
+                        samples: points.len(),
+                    },
+                    Unplaceable::EndsCoincide(at) => HumanError::EndsCoincide {
+                        file: file.clone(),
+                        demo: d.id.clone(),
+                        at,
+                    },
+                    Unplaceable::Request(e) => e,
+                })?;
+                (d.t.clone(), placed)
             }
         };
+        // Exactly on the constraint's start and end (rotation and scale leave
+        // rounding of about 1e-13 px).
+        if let Some(p) = points.first_mut() {
+            *p = start_px;
+        }
+        if let Some(p) = points.last_mut() {
+            *p = end_px;
+        }
         Ok(ImageTask {
             human: resample_time(&t, &points, n),
             start: start_px,
@@ -354,6 +486,242 @@ impl HumanSource {
             obstacle,
         })
     }
+}
+
+/// An obstacle circle relative to the straight start → end line in the image
+/// (paper §2.5, p = B/A; the conventions are in the
+/// [module documentation](self#the-obstacle-relative-to-the-movement-paper-25)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RelativeObstacle {
+    /// The centre's position along the line from the start, as a fraction of
+    /// the line's length A (`obstacle_along`).
+    pub along: f64,
+    /// The centre's signed distance from the line, positive to the left of
+    /// start → end as seen on screen (u right, v down), as a fraction of A
+    /// (`obstacle_across`).
+    pub across: f64,
+    /// The radius as a fraction of A (`obstacle_radius`).
+    pub radius: f64,
+}
+
+impl RelativeObstacle {
+    /// `circle` relative to the line from `start` to `end` (pixels), or `None`
+    /// when they coincide (or are not finite).
+    pub fn of(start: [f64; 2], end: [f64; 2], circle: ImageCircle) -> Option<Self> {
+        let a = line_length(start, end)?;
+        let d = [end[0] - start[0], end[1] - start[1]];
+        let c = [circle.center[0] - start[0], circle.center[1] - start[1]];
+        Some(Self {
+            along: (c[0] * d[0] + c[1] * d[1]) / (a * a),
+            across: (d[1] * c[0] - d[0] * c[1]) / (a * a),
+            radius: circle.radius / a,
+        })
+    }
+
+    /// The circle, pixels, that is `self` relative to the line from `start` to
+    /// `end` (the inverse of [`RelativeObstacle::of`]; a zero-length line puts
+    /// it on the start with radius 0).
+    pub fn circle(&self, start: [f64; 2], end: [f64; 2]) -> ImageCircle {
+        let d = [end[0] - start[0], end[1] - start[1]];
+        // The left normal on screen, of length A: (d_v, −d_u).
+        let n = [d[1], -d[0]];
+        ImageCircle {
+            center: [
+                start[0] + self.along * d[0] + self.across * n[0],
+                start[1] + self.along * d[1] + self.across * n[1],
+            ],
+            radius: self.radius * d[0].hypot(d[1]),
+        }
+    }
+
+    /// The values in [`RELATIVE_CONSTRAINTS`] order.
+    pub fn values(&self) -> [f64; 3] {
+        [self.along, self.across, self.radius]
+    }
+}
+
+/// `|end − start|`, or `None` when it is not a usable length (zero at the
+/// points' scale, or not finite).
+fn line_length(start: [f64; 2], end: [f64; 2]) -> Option<f64> {
+    let a = (end[0] - start[0]).hypot(end[1] - start[1]);
+    let scale = 1.0
+        + start
+            .iter()
+            .chain(&end)
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+    (a.is_finite() && a > 1e-12 * scale).then_some(a)
+}
+
+/// Refuses a start and end a path cannot be placed on.
+fn check_ends_apart(start: [f64; 2], end: [f64; 2]) -> Result<f64, HumanError> {
+    line_length(start, end).ok_or_else(|| {
+        HumanError::BadRequest(format!(
+            "the start ({}, {}) and the end ({}, {}) px coincide: the human path is placed on them by rotation and scale, which needs them apart (give a constraint whose start and end differ)",
+            start[0], start[1], end[0], end[1]
+        ))
+    })
+}
+
+/// `p` reflected about the line through `start` and `end` (which must be
+/// apart).
+fn reflect(p: [f64; 2], start: [f64; 2], end: [f64; 2]) -> [f64; 2] {
+    let d = [end[0] - start[0], end[1] - start[1]];
+    let dd = d[0] * d[0] + d[1] * d[1];
+    let v = [p[0] - start[0], p[1] - start[1]];
+    let k = 2.0 * (v[0] * d[0] + v[1] * d[1]) / dd;
+    [start[0] + k * d[0] - v[0], start[1] + k * d[1] - v[1]]
+}
+
+/// How many distinct points `points` has, counted up to `limit`: points
+/// closer than 1e-9 of the path's extent (its bounding box's diagonal) count
+/// as one.
+fn distinct_points(points: &[[f64; 2]], limit: usize) -> usize {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+    if extent.is_nan() || extent <= 0.0 {
+        return points.len().min(1);
+    }
+    let tol = 1e-9 * extent;
+    let mut seen: Vec<[f64; 2]> = Vec::with_capacity(limit);
+    for p in points {
+        if seen.len() >= limit {
+            break;
+        }
+        if seen.iter().all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) > tol) {
+            seen.push(*p);
+        }
+    }
+    seen.len()
+}
+
+/// Why a CSV path cannot be placed.
+enum Unplaceable {
+    /// Fewer than 3 distinct points (the count).
+    TooFew(usize),
+    /// Its first and last points coincide (where).
+    EndsCoincide([f64; 2]),
+    /// The request itself (start and end coincide).
+    Request(HumanError),
+}
+
+/// `points` placed on `start` and `end` by the similarity transform (rotation,
+/// uniform scale, translation) that takes the first point to `start` and the
+/// last to `end`.
+fn place_csv_path(
+    points: &[[f64; 2]],
+    start: [f64; 2],
+    end: [f64; 2],
+) -> Result<Vec<[f64; 2]>, Unplaceable> {
+    let distinct = distinct_points(points, 3);
+    let (Some(&first), Some(&last), true) = (points.first(), points.last(), distinct >= 3) else {
+        return Err(Unplaceable::TooFew(distinct));
+    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+    let d = [last[0] - first[0], last[1] - first[1]];
+    let dd = d[0] * d[0] + d[1] * d[1];
+    let span = dd.sqrt();
+    if span.is_nan() || span <= 1e-9 * extent {
+        return Err(Unplaceable::EndsCoincide(first));
+    }
+    check_ends_apart(start, end).map_err(Unplaceable::Request)?;
+    // The complex factor z = (end − start) / (last − first): p ↦ start + z (p − first).
+    let w = [end[0] - start[0], end[1] - start[1]];
+    let z = [
+        (w[0] * d[0] + w[1] * d[1]) / dd,
+        (w[1] * d[0] - w[0] * d[1]) / dd,
+    ];
+    Ok(points
+        .iter()
+        .map(|p| {
+            let v = [p[0] - first[0], p[1] - first[1]];
+            [
+                start[0] + z[0] * v[0] - z[1] * v[1],
+                start[1] + z[1] * v[0] + z[0] * v[1],
+            ]
+        })
+        .collect())
+}
+
+/// The side of its start → end line the model's mean shape bulges to (its
+/// pass side), as the sign `obstacle_across` has there (+1 left on screen, −1
+/// right), or `None` when the mean shape is straight.
+fn pass_side(model: &HumanModel) -> Result<Option<f64>, HumanError> {
+    let b = vec![0.0; model.shape.pca.len()];
+    let (s, e) = ([0.0, 0.0], [1.0, 0.0]);
+    let placed = model.place(&b, &[Vector3::zeros()], &[Vector3::x()], None)?;
+    let Trajectory::Points(p) = placed else {
+        return Ok(None);
+    };
+    let n = p.points.len().max(1) as f64;
+    let mean = p
+        .points
+        .iter()
+        .map(|q| {
+            RelativeObstacle::of(
+                s,
+                e,
+                ImageCircle {
+                    center: [q.x, q.y],
+                    radius: 0.0,
+                },
+            )
+            .map_or(0.0, |r| r.across)
+        })
+        .sum::<f64>()
+        / n;
+    Ok((mean.abs() > 1e-6).then_some(mean.signum()))
+}
+
+/// Whether obstacle `rel` is on the side `model`'s demos did not cover, so the
+/// problem must be mirrored (see the [module documentation](self#either-side)):
+/// its offset toward the pass side, in radii, is beyond the line and beyond
+/// what 5 % of the training demos reached (the quantile, not the extreme, so
+/// that a few demos a hair over it by tracker noise or perspective do not
+/// count as covering that side).
+fn must_mirror(model: &HumanModel, rel: &RelativeObstacle) -> Result<bool, HumanError> {
+    let index = |name: &str| model.constraints.iter().position(|c| c.name == name);
+    let (Some(ka), Some(kr)) = (
+        index(RELATIVE_CONSTRAINTS[1]),
+        index(RELATIVE_CONSTRAINTS[2]),
+    ) else {
+        return Ok(false);
+    };
+    let Some(side) = pass_side(model)? else {
+        return Ok(false);
+    };
+    // The offset away from the pass side (what the demos cover), in radii.
+    let away = |across: f64, radius: f64| {
+        if radius > 0.0 {
+            -side * across / radius
+        } else {
+            -side * across.signum()
+        }
+    };
+    let mut covered: Vec<f64> = model
+        .training
+        .iter()
+        .filter_map(|t| Some(away(*t.constraints.get(ka)?, *t.constraints.get(kr)?)))
+        .filter(|q| q.is_finite())
+        .collect();
+    covered.sort_by(f64::total_cmp);
+    let reached = covered
+        .get(covered.len().saturating_sub(1) / 20)
+        .copied()
+        .unwrap_or(0.0);
+    Ok(away(rel.across, rel.radius) < reached.min(0.0))
 }
 
 /// The model's path from `start` to `end` past `obstacle`, as times and pixels.
@@ -369,25 +737,45 @@ fn generate_path(
         problem,
     })?;
     let known = model.constraint_names().join(",");
+    let relative = obstacle.and_then(|c| RelativeObstacle::of(start, end, c));
+    let mirror = match relative {
+        Some(r) => must_mirror(model, &r)?,
+        None => false,
+    };
     let mut constraints = BTreeMap::new();
     for name in model.constraint_names() {
-        let value = match (name, obstacle) {
-            ("obstacle_u", Some(c)) => c.center[0],
-            ("obstacle_v", Some(c)) => c.center[1],
-            ("obstacle_r", Some(c)) => c.radius,
-            ("obstacle_u" | "obstacle_v" | "obstacle_r", None) => {
+        let value = match (name, obstacle, relative) {
+            ("obstacle_along", Some(_), Some(r)) => r.along,
+            ("obstacle_across", Some(_), Some(r)) if mirror => -r.across,
+            ("obstacle_across", Some(_), Some(r)) => r.across,
+            ("obstacle_radius", Some(_), Some(r)) => r.radius,
+            ("obstacle_u", Some(c), _) => c.center[0],
+            ("obstacle_v", Some(c), _) => c.center[1],
+            ("obstacle_r", Some(c), _) => c.radius,
+            (
+                "obstacle_u" | "obstacle_v" | "obstacle_r" | "obstacle_along" | "obstacle_across"
+                | "obstacle_radius",
+                None,
+                _,
+            ) => {
                 return Err(HumanError::MissingConstraint {
                     name: name.to_owned(),
                     why: "but the scenario gives no obstacle".into(),
                     known,
                 });
             }
+            ("obstacle_along" | "obstacle_across" | "obstacle_radius", Some(_), None) => {
+                return Err(HumanError::BadRequest(format!(
+                    "the start ({}, {}) and the end ({}, {}) px coincide: the obstacle cannot be described relative to the line between them",
+                    start[0], start[1], end[0], end[1]
+                )));
+            }
             // Endpoint-bound: the model takes them from the start and end.
-            ("start_x" | "start_y" | "end_x" | "end_y", _) => continue,
+            ("start_x" | "start_y" | "end_x" | "end_y", _, _) => continue,
             _ => {
                 return Err(HumanError::MissingConstraint {
                     name: name.to_owned(),
-                    why: "which a transfer scenario cannot give (it gives the obstacle circle obstacle_u, obstacle_v, obstacle_r and the start and end)".into(),
+                    why: "which a transfer scenario cannot give (it gives the start and end and the obstacle circle, as obstacle_along, obstacle_across, obstacle_radius relative to the line between them, or as obstacle_u, obstacle_v, obstacle_r in pixels)".into(),
                     known,
                 });
             }
@@ -403,8 +791,22 @@ fn generate_path(
     for w in &generated.warnings {
         tracing::warn!(warning = %w, "human model");
     }
+    if mirror {
+        tracing::debug!(
+            "the obstacle is on the side the human model's demos did not cover: mirrored about the start-end line"
+        );
+    }
     match generated.demo {
-        Trajectory::Points(p) => Ok((p.t, p.points.iter().map(|q| [q.x, q.y]).collect())),
+        Trajectory::Points(p) => Ok((
+            p.t,
+            p.points
+                .iter()
+                .map(|q| {
+                    let q = [q.x, q.y];
+                    if mirror { reflect(q, start, end) } else { q }
+                })
+                .collect(),
+        )),
         Trajectory::Chain(_) => Err(HumanError::NotImageModel {
             what: "the model".into(),
             problem: "it generated a chain".into(),
@@ -599,11 +1001,20 @@ impl Default for ImageFitOptions {
 }
 
 /// Fits a [`HumanModel`] of 2-D points in pixels on image `demos` with the
-/// constraints `obstacle_u, obstacle_v, obstacle_r` of `constraints` (other
-/// columns are ignored; the start and end are not constraints, the model
-/// places its shape on them): the default shape options (alignment by
-/// rotation and scale, PCA to 95 % of the variance) at `opts.samples`
-/// samples, the default DCS settings search. Deterministic for a seed.
+/// obstacle relative to each demo's movement as its constraints
+/// ([`RELATIVE_CONSTRAINTS`]): taken from `constraints` when it has those
+/// columns, else computed from its absolute circle columns
+/// [`IMAGE_CONSTRAINTS`] (as [`image_demos`] writes them) and the demo's own
+/// first and last point ([`RelativeObstacle::of`]; the rows are matched to the
+/// demos by id). Other columns are ignored; the start and end are not
+/// constraints, the model places its shape on them. The default shape options
+/// (alignment by rotation and scale, PCA to 95 % of the variance) at
+/// `opts.samples` samples, the default DCS settings search. Deterministic for
+/// a seed.
+///
+/// Errors: a demo that is not 2-D, missing columns, a demo without a row, a
+/// demo whose first and last points coincide ([`HumanError::EndsCoincide`]),
+/// and the fit's own.
 pub fn fit_image_model(
     demos: &[PointDemo],
     constraints: &ConstraintTable,
@@ -615,6 +1026,34 @@ pub fn fit_image_model(
             dim: d.dim,
         });
     }
+    let table = relative_table(demos, constraints)?;
+    fit_points_model(demos, &table, opts)
+}
+
+/// The [`RELATIVE_CONSTRAINTS`] table of `demos` (see [`fit_image_model`]).
+fn relative_table(
+    demos: &[PointDemo],
+    constraints: &ConstraintTable,
+) -> Result<ConstraintTable, HumanError> {
+    let names: Vec<String> = RELATIVE_CONSTRAINTS
+        .iter()
+        .map(|n| (*n).to_owned())
+        .collect();
+    let have = |set: &[&str]| -> Option<Vec<usize>> {
+        set.iter().map(|n| constraints.column(n)).collect()
+    };
+    if let Some(cols) = have(&RELATIVE_CONSTRAINTS) {
+        return Ok(ConstraintTable {
+            names,
+            ids: constraints.ids.clone(),
+            values: constraints
+                .values
+                .iter()
+                .map(|row| cols.iter().map(|&c| row[c]).collect())
+                .collect(),
+            source: constraints.source.clone(),
+        });
+    }
     let mut cols = Vec::with_capacity(3);
     for name in IMAGE_CONSTRAINTS {
         cols.push(
@@ -623,20 +1062,57 @@ pub fn fit_image_model(
                 .ok_or_else(|| HumanError::MissingColumn {
                     source_name: constraints.source.clone(),
                     column: name.to_owned(),
-                    needed: IMAGE_CONSTRAINTS.join(","),
+                    needed: format!(
+                        "{} (or {})",
+                        IMAGE_CONSTRAINTS.join(","),
+                        RELATIVE_CONSTRAINTS.join(",")
+                    ),
                 })?,
         );
     }
-    let table = ConstraintTable {
-        names: IMAGE_CONSTRAINTS.iter().map(|n| (*n).to_owned()).collect(),
-        ids: constraints.ids.clone(),
-        values: constraints
-            .values
-            .iter()
-            .map(|row| cols.iter().map(|&c| row[c]).collect())
-            .collect(),
-        source: constraints.source.clone(),
-    };
+    let ids: Vec<&str> = demos.iter().map(|d| d.id.as_str()).collect();
+    let rows = constraints.for_demos(&ids)?;
+    let mut values = Vec::with_capacity(demos.len());
+    for (d, row) in demos.iter().zip(&rows) {
+        let (Some(first), Some(last)) = (d.points.first(), d.points.last()) else {
+            return Err(HumanError::TooFewPoints {
+                file: constraints.source.clone(),
+                demo: d.id.clone(),
+                distinct: 0,
+                samples: 0,
+            });
+        };
+        let circle = ImageCircle {
+            center: [row[cols[0]], row[cols[1]]],
+            radius: row[cols[2]],
+        };
+        let rel = RelativeObstacle::of([first.x, first.y], [last.x, last.y], circle).ok_or_else(
+            || HumanError::EndsCoincide {
+                file: constraints.source.clone(),
+                demo: d.id.clone(),
+                at: [first.x, first.y],
+            },
+        )?;
+        values.push(rel.values().to_vec());
+    }
+    Ok(ConstraintTable {
+        names,
+        ids: ids.iter().map(|s| (*s).to_owned()).collect(),
+        values,
+        source: format!(
+            "{} (obstacle relative to each demo's start-end line)",
+            constraints.source
+        ),
+    })
+}
+
+/// Fits the image model on `demos` with every column of `table` as a
+/// constraint.
+fn fit_points_model(
+    demos: &[PointDemo],
+    table: &ConstraintTable,
+    opts: &ImageFitOptions,
+) -> Result<HumanModel, HumanError> {
     let fit = FitOptions {
         shape: ShapeOptions {
             samples: opts.samples,
@@ -650,15 +1126,44 @@ pub fn fit_image_model(
     };
     Ok(HumanModel::fit(
         &DemoSet::Points(demos.to_vec()),
-        Some(&table),
+        Some(table),
         &fit,
         opts.seed,
     )?)
 }
 
+/// The table options of the SYNTHETIC demos an image model for the transfer
+/// learner should be trained on: [`TableObstacleOptions::default`] with the
+/// start and end spread over the workspace at least 0.22 m apart
+/// ([`table::Endpoints::Spread`]), the obstacle from 0.15 of its radius toward
+/// the side the hand passes to 0.6 of it away from that side
+/// ([`Across::RadiusFraction`]; a little on the passing side, so that an
+/// obstacle on the line is inside the demos' range, not on its edge), and 800
+/// demos (the constraint space is 3-D in earnest, and the camera's
+/// foreshortening makes demos of one relative constraint differ with their
+/// direction; about 650 remain after [`DEMO_CLEARANCE_PX`]). A model fitted on
+/// them covers movements anywhere in the workspace, in any direction, of
+/// length ≥ 0.22 m, past obstacles of radius 20-70 mm along 0.35-0.65 of the
+/// line and within half their radius of it on either side (the other side by
+/// mirroring, see the [module documentation](self#either-side)).
+pub fn spread_table_options() -> TableObstacleOptions {
+    TableObstacleOptions {
+        count: 800,
+        endpoints: table::Endpoints::Spread { min_length_m: 0.22 },
+        across: Across::RadiusFraction([-0.15, 0.6]),
+        ..TableObstacleOptions::default()
+    }
+}
+
 /// The SYNTHETIC image model: [`table::table_obstacle_demos`] of `table`,
 /// filmed by `camera` at `plane_z` ([`image_demos`]), fitted by
-/// [`fit_image_model`] with `fit` (its synthetic label set to the demos').
+/// [`fit_image_model`] with `fit` (its synthetic label set to the demos'),
+/// leaving out the demos whose image path comes within [`DEMO_CLEARANCE_PX`]
+/// of the obstacle's image circle (none of the default demos; the label says
+/// how many when some are). Its constraints are [`RELATIVE_CONSTRAINTS`]. For the transfer learner, pass
+/// [`spread_table_options`] (with its own count and seed if wanted): the
+/// default table options have one nominal start and end, and a model of them
+/// is sure only near those.
 pub fn synthetic_image_model(
     camera: &Camera,
     plane_z: f64,
@@ -667,17 +1172,78 @@ pub fn synthetic_image_model(
 ) -> Result<HumanModel, HumanError> {
     let (demos, constraints) = table::table_obstacle_demos(table)?;
     let (images, image_constraints) = image_demos(camera, plane_z, &demos, &constraints)?;
+    let (kept, kept_constraints) = clear_demos(&images, &image_constraints)?;
+    let mut label = format!("{} (filmed by the simulator's camera)", table.comment());
+    if kept.len() < images.len() {
+        tracing::info!(
+            kept = kept.len(),
+            drawn = images.len(),
+            "synthetic image demos: dropped those whose path comes within {DEMO_CLEARANCE_PX} px of the obstacle's image circle"
+        );
+        label.push_str(&format!(
+            "; {} of {} demos kept, the others coming within {DEMO_CLEARANCE_PX} px of the obstacle's image circle",
+            kept.len(),
+            images.len()
+        ));
+    }
     fit_image_model(
-        &images,
-        &image_constraints,
+        &kept,
+        &kept_constraints,
         &ImageFitOptions {
-            synthetic: Some(format!(
-                "{} (filmed by the simulator's camera)",
-                table.comment()
-            )),
+            synthetic: Some(label),
             ..fit.clone()
         },
     )
+}
+
+/// The least clearance, pixels, a synthetic image demo's path keeps from its
+/// obstacle's image circle to be trained on ([`synthetic_image_model`]).
+///
+/// Seen from the side, the round image circle of a disc (its mean rim
+/// distance, [`project_obstacle`]) reaches farther than the disc's
+/// foreshortened outline in the depth direction, so a synthetic hand that
+/// clears the disc on the table by 4-6 cm can still cut the circle when it
+/// passes the disc in depth (movements across the image). The reward judges
+/// the robot by the circle (§3.2.2: the approximation "does not take into
+/// account the object geometry and variations due to viewpoint"); a demo that
+/// cuts it would teach the model to lead the robot into the obstacle, so it
+/// is dropped. The nominal demos all clear their circles by more (about 10
+/// px); about a fifth of the [`spread_table_options`] demos are dropped.
+pub const DEMO_CLEARANCE_PX: f64 = 2.0;
+
+/// The image demos (and their constraint rows) whose path clears the
+/// obstacle's image circle ([`IMAGE_CONSTRAINTS`] columns) by
+/// [`DEMO_CLEARANCE_PX`]; all of them when the table has no obstacle columns.
+fn clear_demos(
+    demos: &[PointDemo],
+    constraints: &ConstraintTable,
+) -> Result<(Vec<PointDemo>, ConstraintTable), HumanError> {
+    let cols: Option<Vec<usize>> = IMAGE_CONSTRAINTS
+        .iter()
+        .map(|n| constraints.column(n))
+        .collect();
+    let Some(cols) = cols else {
+        return Ok((demos.to_vec(), constraints.clone()));
+    };
+    let ids: Vec<&str> = demos.iter().map(|d| d.id.as_str()).collect();
+    let rows = constraints.for_demos(&ids)?;
+    let mut kept = Vec::with_capacity(demos.len());
+    let mut table = ConstraintTable {
+        names: constraints.names.clone(),
+        ids: Vec::with_capacity(demos.len()),
+        values: Vec::with_capacity(demos.len()),
+        source: constraints.source.clone(),
+    };
+    for (d, row) in demos.iter().zip(rows) {
+        let path: Vec<[f64; 2]> = d.points.iter().map(|p| [p.x, p.y]).collect();
+        let clearance = point_polyline_distance([row[cols[0]], row[cols[1]]], &path) - row[cols[2]];
+        if clearance >= DEMO_CLEARANCE_PX {
+            kept.push(d.clone());
+            table.ids.push(d.id.clone());
+            table.values.push(row);
+        }
+    }
+    Ok((kept, table))
 }
 
 /// Checks that `model` can give image paths: a point model, 2-D, in pixels
@@ -714,9 +1280,17 @@ pub fn load_model(path: &Path) -> Result<HumanModel, HumanError> {
         source,
     })?;
     check_image_model(&model).map_err(|problem| HumanError::NotImageModel {
-        what: file,
+        what: file.clone(),
         problem,
     })?;
+    let names = model.constraint_names();
+    if IMAGE_CONSTRAINTS.iter().any(|n| names.contains(n)) {
+        tracing::warn!(
+            "{file}: the human model describes the obstacle in absolute pixels ({}), not relative to the movement ({}): it is used as before, but generalises only near its demos' start and end and never mirrors; make a new one with `mimic-learner image-model --out FILE`",
+            IMAGE_CONSTRAINTS.join(", "),
+            RELATIVE_CONSTRAINTS.join(", ")
+        );
+    }
     Ok(model)
 }
 
@@ -962,7 +1536,7 @@ mod tests {
     #[test]
     fn the_image_model_goes_round_a_mid_range_obstacle() {
         let m = model();
-        assert_eq!(m.constraint_names(), IMAGE_CONSTRAINTS);
+        assert_eq!(m.constraint_names(), RELATIVE_CONSTRAINTS);
         assert!(
             m.synthetic
                 .as_deref()
@@ -1050,8 +1624,369 @@ mod tests {
             .expect_err("needs the obstacle")
             .to_string();
         assert!(
-            e.contains("`obstacle_u`") && e.contains("no obstacle"),
+            e.contains("`obstacle_along`") && e.contains("no obstacle"),
             "{e}"
+        );
+        // Nor place a path on a start that is its end.
+        let e = HumanSource::Model(Box::new(m.clone()))
+            .task(None, start, start, Some(circle), &map(), 20)
+            .expect_err("start = end")
+            .to_string();
+        assert!(e.contains("coincide"), "{e}");
+    }
+
+    /// The image model of the spread synthetic demos, fitted once for all
+    /// tests.
+    fn spread_model() -> &'static HumanModel {
+        static MODEL: OnceLock<HumanModel> = OnceLock::new();
+        MODEL.get_or_init(|| {
+            let t0 = Instant::now();
+            let m = synthetic_image_model(
+                &camera(),
+                plane_z(),
+                &spread_table_options(),
+                &ImageFitOptions::default(),
+            )
+            .expect("fit");
+            eprintln!(
+                "fitted the spread image model ({}) in {:.2} s: {} PCA components, {} DCS units, ranges {:?}",
+                m.synthetic.as_deref().and_then(|s| s.rsplit("; ").next()).unwrap_or("?"),
+                t0.elapsed().as_secs_f64(),
+                m.shape.pca.len(),
+                m.dcs.len(),
+                m.constraints
+            );
+            m
+        })
+    }
+
+    fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    }
+
+    #[test]
+    fn relative_constraints_are_measured_along_and_left_of_the_line() {
+        // A movement to the right; an obstacle above it on screen (smaller v)
+        // is to its left: positive across.
+        let (s, e) = ([100.0, 200.0], [300.0, 200.0]);
+        let c = ImageCircle {
+            center: [150.0, 180.0],
+            radius: 10.0,
+        };
+        let r = RelativeObstacle::of(s, e, c).expect("relative");
+        assert!((r.along - 0.25).abs() < 1e-12, "{r:?}");
+        assert!((r.across - 0.1).abs() < 1e-12, "{r:?}");
+        assert!((r.radius - 0.05).abs() < 1e-12, "{r:?}");
+        assert_eq!(r.values(), [r.along, r.across, r.radius]);
+        let back = r.circle(s, e);
+        assert!(dist(back.center, c.center) < 1e-9 && (back.radius - c.radius).abs() < 1e-12);
+        // Turned, scaled and moved together, the numbers stay.
+        let (angle, k, shift) = (2.1_f64, 0.37, [40.0, -7.0]);
+        let f = |p: [f64; 2]| {
+            [
+                shift[0] + k * (angle.cos() * p[0] - angle.sin() * p[1]),
+                shift[1] + k * (angle.sin() * p[0] + angle.cos() * p[1]),
+            ]
+        };
+        let moved = ImageCircle {
+            center: f(c.center),
+            radius: k * c.radius,
+        };
+        let r2 = RelativeObstacle::of(f(s), f(e), moved).expect("relative");
+        for (a, b) in r.values().iter().zip(r2.values()) {
+            assert!((a - b).abs() < 1e-12, "{r:?} vs {r2:?}");
+        }
+        // Reflected about the line, across changes sign and nothing else.
+        let mirrored = ImageCircle {
+            center: reflect(c.center, s, e),
+            radius: c.radius,
+        };
+        let m = RelativeObstacle::of(s, e, mirrored).expect("relative");
+        assert!((m.along - r.along).abs() < 1e-12 && (m.across + r.across).abs() < 1e-12);
+        // No line, no relative obstacle.
+        assert_eq!(RelativeObstacle::of(s, s, c), None);
+    }
+
+    /// The relative across of `path` where it first reaches `along` of the
+    /// line from `s` to `e` (linear between samples).
+    fn passing_across(path: &[[f64; 2]], s: [f64; 2], e: [f64; 2], along: f64) -> f64 {
+        let rel = |p: [f64; 2]| {
+            RelativeObstacle::of(
+                s,
+                e,
+                ImageCircle {
+                    center: p,
+                    radius: 0.0,
+                },
+            )
+            .expect("relative")
+        };
+        for w in path.windows(2) {
+            let (a, b) = (rel(w[0]), rel(w[1]));
+            if (a.along - along) * (b.along - along) <= 0.0 && a.along != b.along {
+                let f = (along - a.along) / (b.along - a.along);
+                return a.across + f * (b.across - a.across);
+            }
+        }
+        f64::NAN
+    }
+
+    /// Start and end pairs (table metres) over the workspace: long and short,
+    /// across the image and into it, both ways.
+    const PAIRS: [([f64; 2], [f64; 2]); 8] = [
+        ([0.65, -0.27], [0.65, 0.27]),
+        ([0.65, 0.27], [0.65, -0.27]),
+        ([0.48, -0.30], [0.77, -0.30]),
+        ([0.77, 0.30], [0.48, 0.30]),
+        ([0.47, -0.33], [0.78, 0.33]),
+        ([0.60, 0.10], [0.60, 0.33]),
+        ([0.70, -0.10], [0.52, 0.05]),
+        ([0.78, -0.20], [0.55, 0.00]),
+    ];
+
+    #[test]
+    fn a_model_of_spread_demos_goes_round_every_obstacle_on_either_side() {
+        let m = spread_model();
+        assert_eq!(m.constraint_names(), RELATIVE_CONSTRAINTS);
+        let cam = camera();
+        let z = plane_z();
+        let project = |p: [f64; 2]| cam.project([p[0], p[1], z]).expect("projects");
+        let source = HumanSource::Model(Box::new(m.clone()));
+        let (mut worst, mut worst_at) = (f64::INFINITY, String::new());
+        let (mut paths, mut mirrored, mut elapsed) = (0_u32, 0_u32, 0.0);
+        let (mut infeasible, mut near_end) = (0_u32, 0_u32);
+        for (s, e) in PAIRS {
+            let len = dist(s, e);
+            assert!(len >= 0.22, "{s:?} {e:?}");
+            let d = [(e[0] - s[0]) / len, (e[1] - s[1]) / len];
+            let left = [-d[1], d[0]];
+            let (s_px, e_px) = (project(s), project(e));
+            for along in [0.35, 0.5, 0.65] {
+                for fraction in [-0.5, -0.25, 0.0, 0.25, 0.5] {
+                    for radius in [0.02, 0.035, 0.05] {
+                        let off = fraction * radius;
+                        let c = [
+                            s[0] + along * (e[0] - s[0]) + off * left[0],
+                            s[1] + along * (e[1] - s[1]) + off * left[1],
+                        ];
+                        let circle = project_obstacle(&cam, z, c[0], c[1], radius).expect("circle");
+                        let rel = RelativeObstacle::of(s_px, e_px, circle).expect("relative");
+                        if must_mirror(m, &rel).expect("side") {
+                            mirrored += 1;
+                        }
+                        let t0 = Instant::now();
+                        let task = source
+                            .task(None, s_px, e_px, Some(circle), &map(), 20)
+                            .expect("task");
+                        elapsed += t0.elapsed().as_secs_f64();
+                        paths += 1;
+                        assert_eq!(task.human.len(), 20);
+                        assert_eq!((task.human[0], task.human[19]), (s_px, e_px));
+                        let clearance =
+                            point_polyline_distance(circle.center, &task.human) - circle.radius;
+                        // The evaluation keeps the rim 4 cm from the start and
+                        // end (scenes.rs); and seen from the side, a disc near
+                        // the start or end of a movement into the image can
+                        // have the start or end nearly inside its round image
+                        // circle, where no path clears it by 2 px.
+                        let gap = dist(s, c).min(dist(e, c)) - radius;
+                        let room = dist(s_px, circle.center).min(dist(e_px, circle.center))
+                            - circle.radius;
+                        if gap < 0.04 {
+                            near_end += 1;
+                            continue;
+                        }
+                        if room < 4.0 {
+                            eprintln!(
+                                "no room: {s:?}->{e:?} along {along} across {fraction} r radius {radius} m: the start or end is {room:.1} px from the circle; the path clears it by {clearance:.1} px"
+                            );
+                            infeasible += 1;
+                            // It comes no nearer than its own start or end.
+                            assert!(clearance >= room - 0.5, "{clearance} px, room {room} px");
+                            continue;
+                        }
+                        if clearance < 4.0 {
+                            eprintln!(
+                                "close: {s:?}->{e:?} along {along} across {fraction} r radius {radius} m ({rel:?}): {clearance:.1} px"
+                            );
+                        }
+                        if clearance < worst {
+                            worst = clearance;
+                            worst_at = format!(
+                                "{s:?}->{e:?} along {along} across {fraction} r radius {radius} m ({rel:?}, {:.1} px)",
+                                circle.radius
+                            );
+                        }
+                        // Off the line by half its radius, the path goes round
+                        // the side away from the offset: where it passes the
+                        // centre (along the line) it is across the line from
+                        // it. (Nearer the line either side is right: the demos
+                        // cover a little of the passing side, and seen from
+                        // the side an offset in depth looks smaller.)
+                        if fraction.abs() >= 0.5 {
+                            let side = passing_across(&task.human, s_px, e_px, rel.along);
+                            assert!(
+                                side * rel.across < 0.0,
+                                "{s:?}->{e:?} along {along} across {fraction} r: passes at {side} for an obstacle at {rel:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{paths} paths ({mirrored} mirrored; {near_end} with the rim within 4 cm of the start or end, {infeasible} more with the start or end within 4 px of the circle): smallest clearance of the others {worst:.1} px at {worst_at}; {:.1} us per path",
+            1e6 * elapsed / f64::from(paths)
+        );
+        assert!(mirrored > 0 && mirrored < paths);
+        assert!(worst >= 2.0, "clearance {worst} px at {worst_at}");
+    }
+
+    #[test]
+    fn an_old_model_with_absolute_constraints_still_works_as_before() {
+        // Fitted as image models were before the relative constraints.
+        let cam = camera();
+        let (demos, table) =
+            table::table_obstacle_demos(&TableObstacleOptions::default()).expect("demos");
+        let (img, itable) = image_demos(&cam, plane_z(), &demos, &table).expect("image demos");
+        let old = fit_points_model(&img, &itable, &ImageFitOptions::default()).expect("fit");
+        assert_eq!(old.constraint_names(), IMAGE_CONSTRAINTS);
+        let p = temp("old-model.json", &old.to_json().expect("json"));
+        let source = HumanSource::from_model_file(&p).expect("an old file loads");
+        std::fs::remove_file(&p).ok();
+        let start = cam
+            .project([table::NOMINAL_START[0], table::NOMINAL_START[1], plane_z()])
+            .expect("start");
+        let end = cam
+            .project([table::NOMINAL_END[0], table::NOMINAL_END[1], plane_z()])
+            .expect("end");
+        let circle = project_obstacle(&cam, plane_z(), 0.65, 0.0, 0.045).expect("circle");
+        let task = source
+            .task(None, start, end, Some(circle), &map(), 20)
+            .expect("task");
+        // The path it gave before: the model asked with the circle in pixels.
+        let before = old
+            .generate(&GenerateRequest {
+                start: vec![Vector3::new(start[0], start[1], 0.0)],
+                end: vec![Vector3::new(end[0], end[1], 0.0)],
+                constraints: IMAGE_CONSTRAINTS
+                    .iter()
+                    .map(|n| (*n).to_owned())
+                    .zip([circle.center[0], circle.center[1], circle.radius])
+                    .collect(),
+                samples: Some(20),
+            })
+            .expect("generate");
+        let Trajectory::Points(before) = before.demo else {
+            panic!("points")
+        };
+        for (a, b) in task.human.iter().zip(&before.points) {
+            assert!(dist(*a, [b.x, b.y]) < 1e-9, "{a:?} vs {b}");
+        }
+        assert!(point_polyline_distance(circle.center, &task.human) > circle.radius + 2.0);
+    }
+
+    #[test]
+    fn csv_paths_are_placed_on_the_constraints_start_and_end() {
+        // A bowed path from (100, 100) to (200, 100).
+        let mut text = String::from("demo,t,u,v\n");
+        for k in 0..=10 {
+            let s = f64::from(k) / 10.0;
+            let (u, v) = (
+                100.0 + 100.0 * s,
+                100.0 - 30.0 * (std::f64::consts::PI * s).sin(),
+            );
+            text.push_str(&format!("bow,{s},{u},{v}\n"));
+        }
+        let p = temp("bow.csv", &text);
+        let source = HumanSource::from_csv_file(&p, CsvUnit::Pixels).expect("csv");
+        std::fs::remove_file(&p).ok();
+        // Turned a quarter turn (to run down the image) and halved, moved.
+        let (start, end) = ([400.0, 300.0], [400.0, 350.0]);
+        let task = source
+            .task(None, start, end, None, &map(), 11)
+            .expect("task");
+        assert_eq!((task.human[0], task.human[10]), (start, end));
+        for (k, h) in task.human.iter().enumerate() {
+            let s = k as f64 / 10.0;
+            // (du, dv) = (100 s, −30 sin πs) turned by +90° (u → v) and halved:
+            // (−dv, du) / 2.
+            let want = [
+                400.0 + 15.0 * (std::f64::consts::PI * s).sin(),
+                300.0 + 50.0 * s,
+            ];
+            assert!(dist(*h, want) < 1e-9, "{k}: {h:?} vs {want:?}");
+        }
+        // The other way round, the bow stays on the path's own left.
+        let back = source
+            .task(None, [200.0, 100.0], [100.0, 100.0], None, &map(), 11)
+            .expect("task");
+        assert!(
+            (back.human[5][1] - 130.0).abs() < 1e-9,
+            "{:?}",
+            back.human[5]
+        );
+        // Nothing to place it on.
+        let e = source
+            .task(None, start, start, None, &map(), 11)
+            .expect_err("start = end")
+            .to_string();
+        assert!(e.contains("coincide"), "{e}");
+    }
+
+    #[test]
+    fn too_short_or_closed_csv_paths_are_refused_by_file_and_demo() {
+        let map = map();
+        let p = temp(
+            "short.csv",
+            "demo,t,u,v\n\
+             two,0,1,2\ntwo,1,5,6\n\
+             still,0,1,2\nstill,1,1,2\nstill,2,1,2\n\
+             almost,0,1000,2000\nalmost,1,1000,2000.0000000001\nalmost,2,1010,2000\n\
+             loop,0,10,10\nloop,1,20,10\nloop,2,20,20\nloop,3,10,10\n",
+        );
+        let source = HumanSource::from_csv_file(&p, CsvUnit::Pixels).expect("csv");
+        let file = p.display().to_string();
+        for (index, id, distinct) in [(0, "two", 2), (1, "still", 1), (2, "almost", 2)] {
+            let e = source
+                .task(Some(index), [0.0, 0.0], [10.0, 0.0], None, &map, 5)
+                .expect_err(id);
+            match &e {
+                HumanError::TooFewPoints {
+                    file: f,
+                    demo,
+                    distinct: got,
+                    ..
+                } => assert_eq!(
+                    (f.as_str(), demo.as_str(), *got),
+                    (file.as_str(), id, distinct)
+                ),
+                other => panic!("{id}: {other}"),
+            }
+            let e = e.to_string();
+            assert!(
+                e.contains(&file) && e.contains(&format!("`{id}`")) && e.contains("at least 3"),
+                "{e}"
+            );
+        }
+        let e = source
+            .task(Some(3), [0.0, 0.0], [10.0, 0.0], None, &map, 5)
+            .expect_err("loop");
+        assert!(
+            matches!(&e, HumanError::EndsCoincide { demo, at, .. } if demo == "loop" && *at == [10.0, 10.0]),
+            "{e}"
+        );
+        let e = e.to_string();
+        assert!(
+            e.contains(&file) && e.contains("`loop`") && e.contains("cannot be placed"),
+            "{e}"
+        );
+        std::fs::remove_file(&p).ok();
+        assert_eq!(distinct_points(&[], 3), 0);
+        assert_eq!(distinct_points(&[[1.0, 1.0]; 4], 3), 1);
+        assert_eq!(
+            distinct_points(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], 3),
+            3
         );
     }
 
@@ -1079,8 +2014,14 @@ mod tests {
             "# a hand in table metres\ndemo,t,x,y\na,0.0,0.50,-0.20\na,0.5,0.60,0.00\na,1.0,0.70,0.20\n",
         );
         let source = HumanSource::from_csv_file(&p, CsvUnit::Metres).expect("csv");
+        // The constraint's start and end are where the path's own ends map:
+        // the path is used as tracked.
+        let (start, end) = (
+            map.to_image([0.50, -0.20]).expect("start"),
+            map.to_image([0.70, 0.20]).expect("end"),
+        );
         let task = source
-            .task(Some(0), [1.0, 2.0], [3.0, 4.0], None, &map, 5)
+            .task(Some(0), start, end, None, &map, 5)
             .expect("task");
         let want = [
             [0.50, -0.20],
@@ -1102,16 +2043,21 @@ mod tests {
         let cam = camera();
         let seen = cam.project([0.60, 0.0, plane_z()]).expect("seen");
         assert!((task.human[2][0] - seen[0]).hypot(task.human[2][1] - seen[1]) < 3.0);
-        assert_eq!(
-            (task.start, task.end, task.obstacle),
-            ([1.0, 2.0], [3.0, 4.0], None)
-        );
-        // The same file read as pixels is taken as it is.
+        assert_eq!((task.start, task.end, task.obstacle), (start, end, None));
+        assert_eq!((task.human[0], task.human[4]), (start, end));
+        // The same file read as pixels, placed on its own ends, is taken as it
+        // is.
         let px = HumanSource::from_csv_file(&p, CsvUnit::Pixels).expect("csv");
         let t = px
-            .task(None, [0.0; 2], [0.0; 2], None, &map, 3)
+            .task(None, [0.50, -0.20], [0.70, 0.20], None, &map, 3)
             .expect("task");
-        assert_eq!(t.human, vec![[0.50, -0.20], [0.60, 0.00], [0.70, 0.20]]);
+        for (got, want) in t
+            .human
+            .iter()
+            .zip([[0.50, -0.20], [0.60, 0.00], [0.70, 0.20]])
+        {
+            assert!((got[0] - want[0]).abs() < 1e-12 && (got[1] - want[1]).abs() < 1e-12);
+        }
         std::fs::remove_file(&p).ok();
     }
 
@@ -1132,8 +2078,9 @@ mod tests {
         }
         let p = temp("uneven.csv", &text);
         let source = HumanSource::from_csv_file(&p, CsvUnit::Pixels).expect("csv");
+        // Placed on its own start and end: as tracked.
         let task = source
-            .task(Some(1), [0.0; 2], [0.0; 2], None, &map(), 9)
+            .task(Some(1), [100.0, 300.0], [300.0, 200.0], None, &map(), 9)
             .expect("task");
         for (i, h) in task.human.iter().enumerate() {
             let t = 2.0 * i as f64 / 8.0;

@@ -142,7 +142,7 @@ impl RobotModel {
                 solution.name, solution.start, solution.end
             )
         })?;
-        let relative = self.to_relative(&frame, &solution.theta);
+        let relative = self.relative_of(&frame, &solution.theta);
         if self.dcs.is_none() {
             let net = Dcs::new_online(
                 solution.constraint.len(),
@@ -170,7 +170,7 @@ impl RobotModel {
 
     /// `theta` (absolute, about the spec's origin) as the coefficients of its
     /// way points in `frame`.
-    fn to_relative(&self, frame: &LineFrame, theta: &[f64]) -> Vec<f64> {
+    fn relative_of(&self, frame: &LineFrame, theta: &[f64]) -> Vec<f64> {
         let points: Vec<[f64; 2]> = self
             .spec
             .decode(theta)
@@ -182,7 +182,7 @@ impl RobotModel {
 
     /// Coefficients in `frame` placed back in the table (about the spec's
     /// origin).
-    fn from_relative(&self, frame: &LineFrame, relative: &[f64]) -> Vec<f64> {
+    fn absolute_of(&self, frame: &LineFrame, relative: &[f64]) -> Vec<f64> {
         let points: Vec<[f64; 2]> = self
             .frame_spec()
             .decode(relative)
@@ -196,7 +196,7 @@ impl RobotModel {
     pub fn place(&self, solution: &Solution, constraint: &Constraint) -> Option<Vec<f64>> {
         let from = LineFrame::new(solution.start, solution.end)?;
         let to = constraint.frame()?;
-        let theta = self.from_relative(&to, &self.to_relative(&from, &solution.theta));
+        let theta = self.absolute_of(&to, &self.relative_of(&from, &solution.theta));
         theta.iter().all(|v| v.is_finite()).then_some(theta)
     }
 
@@ -209,7 +209,7 @@ impl RobotModel {
             .predict(&constraint.vector())
             .ok()
             .filter(|t| t.len() == self.spec.dim() && t.iter().all(|v| v.is_finite()))?;
-        let theta = self.from_relative(&frame, &relative);
+        let theta = self.absolute_of(&frame, &relative);
         theta.iter().all(|v| v.is_finite()).then_some(theta)
     }
 

@@ -11,7 +11,7 @@
 //! [`goal_coefficients`].
 //!
 //! # What the camera saw at each way point
-//! Every camera frame published while the goal runs is tracked. The frames
+//! The camera frames published while the goal runs are tracked. The frames
 //! carry the control cycle of the measured arm they show; the goal's `started`
 //! reply carries the cycle the goal took effect at. The daemon's reference is
 //! rebuilt here with the same [`ReferencePath`] (start at the first way point,
@@ -29,12 +29,40 @@
 //! ([`OfflineRobot`](super::OfflineRobot)) samples its fast camera at, so the
 //! two report the same points up to tracking noise.
 //!
-//! The daemon slows a goal down uniformly ([`ReferencePath::stretch`]) when the
-//! joint limits require it. The stretch is measured from the state stream: the
-//! last cycle in which the goal's setpoint still changed is the end of the
-//! (stretched) reference; the ratio to the nominal duration is the factor (the
-//! `finished` event, a few settling cycles later, is the fallback when no
-//! state samples arrived).
+//! The last way point is where the reference comes to rest, and its moment
+//! falls a few cycles after the goal's `finished` event. Rather than wait for
+//! the next frame (the daemon idles between goals; under the virtual clock an
+//! idle cycle takes a whole period of wall time), the robot takes the last
+//! frame before that moment when the arm was already there: the frame shows
+//! the arm after the goal settled, or the rebuilt reference moved less than
+//! [`REST_TOLERANCE_M`] from the arm's moment in that frame to its end. Only
+//! when neither holds does it wait for the next frame.
+//!
+//! # How frames are tracked ([`Tracking`])
+//! By default ([`Tracking::Window`]) each frame of a goal is read where it lies
+//! in shared memory (no copy) and the marker is searched in a window around
+//! where the last two frames saw it, the whole image when the window does not
+//! show it whole ([`WindowTracker`]); frames of the approach and between goals
+//! are taken and dropped without being read. In image mode the marker is
+//! always found in rendered pixels. [`Tracking::WholeFrames`] is the robot as
+//! it was before (issue 11): every frame copied out and searched whole, the
+//! goal's end waited for with the next frame; it is kept for comparison (and
+//! for scenes with other marker-coloured things, which only a whole frame
+//! shows as ambiguous).
+//!
+//! When `mimicd` runs its camera in the fast mode (`[camera] mode = "fast"` in
+//! its configuration), its frames carry the projected marker point (with the
+//! camera's point noise and honest visibility) instead of pixels, and nothing
+//! is tracked: [`OnlineRobot::observation_mode`] says which the robot
+//! observed through.
+//!
+//! # The truth, for judging
+//! With the sim backend, the state stream's measured flange (`ee`) is the
+//! simulator's true flange. The robot keeps it for the last trial (approach
+//! and trajectory) and reports [`TrialRobot::truth`] from it, with a camera
+//! and a scene built from the daemon's configuration and scene;
+//! [`TrialRobot::true_table_point`] intersects the daemon camera's pixel ray
+//! with the marker plane. Neither is ever used to learn.
 //!
 //! # Waiting
 //! Every wait is bounded: a command reply by
@@ -43,7 +71,8 @@
 //! checked every 200 ms, so a daemon that dies mid-trial gives
 //! [`RobotError::Gone`] within a fraction of a second. Under the virtual
 //! clock the camera stream does not overflow: frames not taken hold the
-//! daemon back, so this robot drains the camera before every command.
+//! daemon back, so this robot takes every frame while a goal runs and drains
+//! the camera before every command.
 
 use std::time::{Duration, Instant};
 
@@ -53,14 +82,17 @@ use mimic_daemon::reference::ReferencePath;
 use mimic_daemon::streams::{CameraSubscriber, Frame};
 use mimic_shm_types::goal::Rejection;
 use mimic_shm_types::{
-    AbortReason, CommandReply, CommandRequest, FaultCode, FrameFormat, GoalEvent, GoalEventKind,
-    GoalSpace, Joints, Mode, PointStatus, RejectReason, StateSample,
+    AbortReason, CommandReply, CommandRequest, FaultCode, FrameFormat, FrameHeader, GoalEvent,
+    GoalEventKind, GoalSpace, Joints, Mode, PointStatus, RejectReason, StateSample,
 };
+use mimic_sim::{Camera, CameraMode, Scene};
 
 use super::offline::OBSTACLE_HEIGHT_M;
-use super::robot::{RobotError, TableObstacle, TrialOutcome, TrialRobot};
+use super::robot::{RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, transit_via};
 use super::{Observation, TrajectorySpec};
-use crate::perception::{MarkerTracker, RgbImage, TrackerConfig};
+use crate::perception::{
+    MarkerTracker, RgbImage, TrackerConfig, WindowConfig, WindowCounts, WindowTracker,
+};
 
 /// How often a wait checks that the daemon is alive.
 const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
@@ -68,6 +100,18 @@ const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 const FRAME_POLL: Duration = Duration::from_millis(2);
 /// Frames drained at most before a command (a full buffer is 8).
 const MAX_DRAIN: usize = 64;
+/// Sleep of a goal's loop when no frame or event arrived
+/// ([`Tracking::Window`]): short, because under the virtual clock the daemon
+/// runs a cycle in a few microseconds (a frame every 0.1–0.2 ms) and waits
+/// once the camera's buffer (8 frames) is full; long enough that the loop
+/// costs the learner about a millisecond of CPU per trial.
+const IDLE_POLL: Duration = Duration::from_micros(200);
+/// Frames taken at most in one pass of a goal's loop (a full buffer is 8).
+const FRAMES_PER_PASS: usize = 16;
+/// How far, metres, the reference may still move after a frame's moment for
+/// that frame to stand for the arm at the end of the goal (0.1 mm: about
+/// 0.05 px with the default camera).
+pub const REST_TOLERANCE_M: f64 = 1e-4;
 /// A goal measured this much longer than its nominal reference counts as
 /// stretched when only the `finished` event is known (it includes the
 /// settling cycles), seconds.
@@ -91,6 +135,10 @@ pub struct OnlineOptions {
     pub camera_delay_s: Option<f64>,
     /// The marker tracker for rendered frames.
     pub tracker: TrackerConfig,
+    /// Which frames are tracked, and how. Default [`Tracking::Window`].
+    pub tracking: Tracking,
+    /// The window of [`Tracking::Window`].
+    pub window: WindowConfig,
 }
 
 impl Default for OnlineOptions {
@@ -102,8 +150,39 @@ impl Default for OnlineOptions {
             stall_timeout: Duration::from_secs(5),
             camera_delay_s: None,
             tracker: TrackerConfig::default(),
+            tracking: Tracking::default(),
+            window: WindowConfig::default(),
         }
     }
+}
+
+/// How an [`OnlineRobot`] reads the camera (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tracking {
+    /// The frames of a goal read in shared memory, the marker searched in a
+    /// window around its predicted position (the whole image as the
+    /// fallback); other frames dropped unread; the last way point from the
+    /// last frame at rest. The default.
+    #[default]
+    Window,
+    /// Every frame of a goal copied out and searched whole, and the goal's
+    /// end waited for with the first frame after it settled: the robot before
+    /// issue 11, slower, kept to compare with.
+    WholeFrames,
+}
+
+/// Camera frames an [`OnlineRobot`] took since it connected.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameCounts {
+    /// Rendered frames whose marker was found whole in the predicted window.
+    pub window: u64,
+    /// Rendered frames searched whole (no prediction, the window did not find
+    /// the marker, or [`Tracking::WholeFrames`]).
+    pub whole: u64,
+    /// Fast-mode frames read (the daemon's projected point, nothing tracked).
+    pub points: u64,
+    /// Frames taken and dropped unread (approach, between goals).
+    pub dropped: u64,
 }
 
 /// A running `mimicd` as a [`TrialRobot`].
@@ -119,7 +198,26 @@ pub struct OnlineRobot {
     config: DaemonConfig,
     client: Client,
     camera: CameraSubscriber,
-    tracker: MarkerTracker,
+    /// The marker tracker, inside its window follower.
+    follower: WindowTracker,
+    /// Frames searched whole by [`Tracking::WholeFrames`].
+    whole_frames: u64,
+    /// Fast-mode frames and frames dropped unread, see [`FrameCounts`].
+    points: u64,
+    dropped: u64,
+    /// See [`OnlineRobot::observation_mode`].
+    observed: &'static str,
+    /// The daemon's camera and scene (sim backend only), for the truth.
+    truth_camera: Option<Camera>,
+    scene: Option<Scene>,
+    /// Whether the states of the running trial are kept in `flange`.
+    recording: bool,
+    /// The measured flange of every state sample of the last trial
+    /// (approach and trajectory): cycle and position, metres.
+    flange: Vec<(u64, [f64; 3])>,
+    /// The way point moments (fractional cycles) of the last executed
+    /// trajectory; empty when it was refused.
+    moments: Vec<f64>,
     /// Control period, seconds.
     dt: f64,
     /// Cycles between camera frames.
@@ -128,6 +226,8 @@ pub struct OnlineRobot {
     delay_s: f64,
     /// Ids of the obstacles this robot added.
     obstacles: Vec<u64>,
+    /// The obstacles this robot placed, for routing its approach moves.
+    placed: Vec<TableObstacle>,
     trials: u64,
     /// See [`OnlineRobot::last_stretch`].
     last_stretch: f64,
@@ -138,7 +238,7 @@ pub struct OnlineRobot {
 }
 
 /// How a goal went, when the daemon took it.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct GoalRun {
     /// The cycle the goal took effect at.
     start: u64,
@@ -166,8 +266,12 @@ enum Ran {
 enum Watch {
     /// None: the goal ends with its `finished` event.
     Nothing,
-    /// Every frame from the goal's start until a while after it finished.
-    Everything,
+    /// Every frame from the goal's start until the first one a while after it
+    /// finished (the marker at rest).
+    Rest,
+    /// Every frame from the goal's start until the last way point's moment is
+    /// covered (see the [module docs](self)).
+    Trajectory,
 }
 
 impl OnlineRobot {
@@ -225,6 +329,22 @@ impl OnlineRobot {
         })?;
         let tracker = MarkerTracker::new(options.tracker)
             .map_err(|e| RobotError::Other(format!("marker tracker: {e}")))?;
+        let follower = WindowTracker::new(tracker, options.window)
+            .map_err(|e| RobotError::Other(format!("marker window: {e}")))?;
+        let sim = config.backend == BackendKind::Sim;
+        let truth_camera = sim.then(|| Camera::new(&config.camera).ok()).flatten();
+        let scene = if sim {
+            let sample = client
+                .scene(options.reply_timeout)
+                .map_err(|e| client_error(prefix, e))?;
+            mimic_daemon::camera::scene_from_sample(&config.scene, &sample)
+        } else {
+            None
+        };
+        let observed = match config.camera.mode {
+            CameraMode::Render => "image",
+            CameraMode::Fast => "fast",
+        };
         let delay_s = options
             .camera_delay_s
             .unwrap_or_else(|| servo_delay_s(&config));
@@ -236,6 +356,8 @@ impl OnlineRobot {
             waypoints = spec.waypoints,
             coefficients = spec.coefficients,
             delay_ms = delay_s * 1e3,
+            observation = observed,
+            tracking = ?options.tracking,
             "online robot connected"
         );
         Ok(Self {
@@ -245,11 +367,21 @@ impl OnlineRobot {
             config,
             client,
             camera,
-            tracker,
+            follower,
+            whole_frames: 0,
+            points: 0,
+            dropped: 0,
+            observed,
+            truth_camera,
+            scene,
+            recording: false,
+            flange: Vec::new(),
+            moments: Vec::new(),
             dt,
             frame_every,
             delay_s,
             obstacles: Vec::new(),
+            placed: Vec::new(),
             trials: 0,
             last_stretch: 1.0,
             path: Box::default(),
@@ -287,6 +419,32 @@ impl OnlineRobot {
         &self.obstacles
     }
 
+    /// What the robot observes the marker through: `"image"` when the
+    /// daemon's camera renders frames and the marker is tracked in their
+    /// pixels, `"fast"` when it runs in its fast mode (`[camera] mode =
+    /// "fast"` in mimicd's configuration) and publishes the projected marker
+    /// point instead. From the configuration at connection, then from the
+    /// frames as they arrive.
+    pub fn observation_mode(&self) -> &'static str {
+        self.observed
+    }
+
+    /// How it reads the camera ([`OnlineOptions::tracking`]).
+    pub fn tracking(&self) -> Tracking {
+        self.options.tracking
+    }
+
+    /// The camera frames taken since connection, by how they were read.
+    pub fn frame_counts(&self) -> FrameCounts {
+        let WindowCounts { window, whole } = self.follower.counts();
+        FrameCounts {
+            window,
+            whole: whole + self.whole_frames,
+            points: self.points,
+            dropped: self.dropped,
+        }
+    }
+
     fn gone(&self, doing: &str) -> RobotError {
         let p = &self.prefix;
         RobotError::Gone(format!(
@@ -303,14 +461,22 @@ impl OnlineRobot {
     /// as new.
     fn drain(&mut self) -> Result<(), RobotError> {
         for _ in 0..MAX_DRAIN {
-            if self
-                .camera
-                .next_frame(Duration::ZERO)
-                .map_err(|e| self.error(e))?
-                .is_none()
-            {
+            let taken = match self.options.tracking {
+                Tracking::WholeFrames => self
+                    .camera
+                    .next_frame(Duration::ZERO)
+                    .map_err(|e| self.error(e))?
+                    .is_some(),
+                Tracking::Window => self
+                    .camera
+                    .with_next_frame(Duration::ZERO, |_, _| ())
+                    .map_err(|e| self.error(e))?
+                    .is_some(),
+            };
+            if !taken {
                 break;
             }
+            self.dropped += 1;
         }
         while self
             .client
@@ -318,10 +484,30 @@ impl OnlineRobot {
             .map_err(|e| self.error(e))?
             .is_some()
         {}
+        self.take_states(0)?;
+        Ok(())
+    }
+
+    /// Replaces `self.states` by the samples received since the last call,
+    /// and keeps the measured flange of those from cycle `from` on while a
+    /// trial is recorded (untrusted: non-finite positions are skipped).
+    fn take_states(&mut self, from: u64) -> Result<(), RobotError> {
         self.states.clear();
         self.client
             .drain_states(&mut self.states)
             .map_err(|e| self.error(e))?;
+        if self.recording {
+            let mut last = self.flange.last().map(|(c, _)| *c);
+            for s in &self.states {
+                if s.cycle >= from
+                    && last.is_none_or(|c| c < s.cycle)
+                    && s.ee.iter().all(|v| v.is_finite())
+                {
+                    self.flange.push((s.cycle, s.ee));
+                    last = Some(s.cycle);
+                }
+            }
+        }
         Ok(())
     }
 
@@ -362,8 +548,9 @@ impl OnlineRobot {
     }
 
     /// Runs one goal to its end, tracking the frames `watch` asks for into
-    /// `self.track`. `self.path` must hold the goal's reference when a
-    /// mid-goal abort should name a way point.
+    /// `self.track`. `self.path` must hold the goal's (nominal) reference: a
+    /// mid-goal abort names a way point by it, and [`Watch::Trajectory`] ends
+    /// by it.
     fn run_goal(&mut self, req: &CommandRequest, watch: Watch) -> Result<Ran, RobotError> {
         let reply = self.request(req)?;
         if let Err(rejection) = reply.outcome() {
@@ -377,6 +564,9 @@ impl OnlineRobot {
         let goal_id = reply.goal_id;
         let start = reply.cycle;
         self.track.clear();
+        // The approach moved the marker: the first frame is searched whole.
+        self.follower.forget();
+        let window = self.options.tracking == Tracking::Window;
         let extra = (self.delay_s.max(0.0) / self.dt).ceil() as u64 + 1;
         let begun = Instant::now();
         let mut last_frame_at = begun;
@@ -386,11 +576,13 @@ impl OnlineRobot {
         let mut previous: Option<Joints> = None;
         let mut motion_end: Option<u64> = None;
         loop {
+            let mut arrived = false;
             while let Some(event) = self
                 .client
                 .next_event(Duration::ZERO)
                 .map_err(|e| self.error(e))?
             {
+                arrived = true;
                 if event.goal_id != goal_id {
                     continue;
                 }
@@ -400,10 +592,9 @@ impl OnlineRobot {
                     _ => {}
                 }
             }
-            self.states.clear();
-            self.client
-                .drain_states(&mut self.states)
-                .map_err(|e| self.error(e))?;
+            // States come every cycle; only frames and events keep the loop
+            // from sleeping (the buffer holds 1,024 states, milliseconds).
+            self.take_states(start)?;
             for s in &self.states {
                 if s.cycle < start || s.goal_id != goal_id {
                     continue;
@@ -414,29 +605,49 @@ impl OnlineRobot {
                 previous = Some(s.setpoint);
             }
             if let Some(f) = finished {
+                let run = GoalRun {
+                    start,
+                    finished: f,
+                    motion_end,
+                };
                 let done = match watch {
                     Watch::Nothing => true,
-                    Watch::Everything => last_frame.is_some_and(|c| c >= f + extra),
+                    Watch::Trajectory if window => self.trajectory_covered(&run, last_frame),
+                    Watch::Rest | Watch::Trajectory => last_frame.is_some_and(|c| c >= f + extra),
                 };
                 if done {
-                    return Ok(Ran::Done(GoalRun {
-                        start,
-                        finished: f,
-                        motion_end,
-                    }));
+                    return Ok(Ran::Done(run));
                 }
             }
             let now = Instant::now();
-            if let Some(frame) = self
+            let track = watch != Watch::Nothing;
+            if window {
+                for _ in 0..FRAMES_PER_PASS {
+                    let Some(cycle) = self.next_frame_in_place(start, track)? else {
+                        break;
+                    };
+                    arrived = true;
+                    last_frame_at = now;
+                    if track && cycle >= start {
+                        last_frame = Some(last_frame.map_or(cycle, |c| c.max(cycle)));
+                    }
+                }
+            } else if let Some(frame) = self
                 .camera
                 .next_frame(FRAME_POLL)
                 .map_err(|e| self.error(e))?
             {
                 last_frame_at = now;
-                if frame.header.cycle >= start && watch == Watch::Everything {
+                let in_order = self
+                    .track
+                    .last()
+                    .is_none_or(|(c, _)| *c < frame.header.cycle);
+                if frame.header.cycle >= start && track && in_order {
                     let seen = self.look(&frame);
                     self.track.push((frame.header.cycle, seen));
                     last_frame = Some(frame.header.cycle);
+                } else {
+                    self.dropped += 1;
                 }
             }
             if now.duration_since(last_alive) >= LIVENESS_PERIOD {
@@ -457,9 +668,80 @@ impl OnlineRobot {
                     self.prefix, self.options.goal_timeout
                 )));
             }
+            if window && !arrived {
+                std::thread::sleep(IDLE_POLL);
+            }
         }
     }
 
+    /// Takes the next frame, if one waits, where it lies in shared memory:
+    /// tracked into `self.track` when `track` and it shows cycle `start` or
+    /// later, else dropped unread. Returns its cycle.
+    fn next_frame_in_place(&mut self, start: u64, track: bool) -> Result<Option<u64>, RobotError> {
+        let follower = &mut self.follower;
+        let taken = self
+            .camera
+            .with_next_frame(Duration::ZERO, |header, pixels| {
+                let wanted = track && header.cycle >= start;
+                let seen = wanted.then(|| look_in_place(follower, header, pixels));
+                (header.cycle, header.format(), seen)
+            })
+            .map_err(|e| self.error(e))?;
+        let Some((cycle, format, seen)) = taken else {
+            return Ok(None);
+        };
+        // Frames are untrusted: one that does not follow the last tracked
+        // one in time is dropped, so the track stays in cycle order.
+        let in_order = self.track.last().is_none_or(|(c, _)| *c < cycle);
+        match seen.filter(|_| in_order) {
+            Some(seen) => {
+                match format {
+                    Some(FrameFormat::Rgb8) => self.observed = "image",
+                    Some(FrameFormat::Point) => {
+                        self.observed = "fast";
+                        self.points += 1;
+                    }
+                    None => {}
+                }
+                self.track.push((cycle, seen));
+            }
+            None => self.dropped += 1,
+        }
+        Ok(Some(cycle))
+    }
+
+    /// Whether the frames tracked so far cover the last way point's moment of
+    /// the goal `run` ([`Watch::Trajectory`], [`Tracking::Window`]): every
+    /// frame exposed up to the `finished` cycle has arrived, and a frame at or
+    /// after the moment has, or the last frame stands for the arm at rest
+    /// ([`OnlineRobot::at_rest_in`]).
+    fn trajectory_covered(&self, run: &GoalRun, last_frame: Option<u64>) -> bool {
+        let exposed = run.finished - run.finished % self.frame_every.max(1);
+        let Some(last) = last_frame.filter(|c| *c >= exposed) else {
+            return false;
+        };
+        let factor = self.stretch_factor(run);
+        let end = self.moment_cycle(run, factor, self.path.duration());
+        last as f64 >= end || self.at_rest_in(run, factor, last)
+    }
+
+    /// The cycle at which the arm is where the (nominal) reference is at goal
+    /// time `t`, with the goal slowed down by `factor`.
+    fn moment_cycle(&self, run: &GoalRun, factor: f64, t: f64) -> f64 {
+        run.start as f64 + (factor * t + self.delay_s) / self.dt
+    }
+
+    /// Whether the frame of `cycle` shows the arm where it ends goal `run`
+    /// (slowed down by `factor`; `self.path` the nominal reference): the goal
+    /// had settled by then, or the reference moves less than
+    /// [`REST_TOLERANCE_M`] from that frame's moment to its end.
+    fn at_rest_in(&self, run: &GoalRun, factor: f64, cycle: u64) -> bool {
+        if cycle >= run.finished {
+            return true;
+        }
+        let t = ((cycle as f64 - run.start as f64) * self.dt - self.delay_s) / factor.max(1.0);
+        still_after(&self.path, t)
+    }
     /// A goal's `aborted` event as a refusal or an error.
     fn aborted(&mut self, event: &GoalEvent, start: u64) -> Result<Ran, RobotError> {
         let p = self.prefix.clone();
@@ -497,11 +779,14 @@ impl OnlineRobot {
         }
     }
 
-    /// The marker in one frame, `None` when not found.
+    /// The marker in one copied frame, searched whole ([`Tracking::WholeFrames`]);
+    /// `None` when not found.
     fn look(&mut self, frame: &Frame) -> Option<[f64; 2]> {
         let h = &frame.header;
         match h.format() {
             Some(FrameFormat::Rgb8) => {
+                self.observed = "image";
+                self.whole_frames += 1;
                 let image = RgbImage::new(
                     h.width as usize,
                     h.height as usize,
@@ -509,12 +794,13 @@ impl OnlineRobot {
                     &frame.pixels,
                 )
                 .ok()?;
-                self.tracker.track(&image).position()
+                self.follower.tracker_mut().track(&image).position()
             }
-            Some(FrameFormat::Point) => (h.point_status() == Some(PointStatus::Visible)
-                && h.point_u.is_finite()
-                && h.point_v.is_finite())
-            .then_some([h.point_u, h.point_v]),
+            Some(FrameFormat::Point) => {
+                self.observed = "fast";
+                self.points += 1;
+                point_of(h)
+            }
             None => None,
         }
     }
@@ -578,8 +864,10 @@ impl TrialRobot for OnlineRobot {
             ))
         })?;
         self.trials += 1;
+        self.recording = false;
+        self.moments.clear();
         self.load_path(&[xy]);
-        match self.run_goal(&req, Watch::Everything)? {
+        match self.run_goal(&req, Watch::Rest)? {
             Ran::Done(run) => Ok(self.at_rest(&run)),
             Ran::Refused { reason, .. } => Err(RobotError::Other(format!(
                 "the table point ({:.3}, {:.3}) m cannot be visited: {reason}",
@@ -598,10 +886,24 @@ impl TrialRobot for OnlineRobot {
         }
         let points = self.spec.decode(theta);
         let [xs, ys] = goal_coefficients(&self.spec, theta);
+        // The approach goes round the obstacles the straight move would bring
+        // the tool near (the move back to the start cuts through the
+        // obstacle the trajectory itself goes round), as the offline robot's.
+        let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
+        let keep = self.config.scene.tool.radius + super::offline::APPROACH_KEEP_M;
+        let workspace = self.config.scene.workspace;
+        let mut via = from
+            .and_then(|f| {
+                transit_via(f, points[0], &self.placed, keep, |p| {
+                    workspace.contains(p[0], p[1])
+                })
+            })
+            .unwrap_or_default();
+        via.push(points[0]);
         let approach = CommandRequest::plane_move(
             self.client.next_request_id(),
             self.options.approach_s,
-            &points[..1],
+            &via,
         );
         let goal = CommandRequest::dct_move(
             self.client.next_request_id(),
@@ -611,6 +913,7 @@ impl TrialRobot for OnlineRobot {
             &[&xs, &ys],
         );
         self.trials += 1;
+        self.moments.clear();
         // A request the contract itself refuses (e.g. a way point 1 km away).
         let approach = match approach {
             Ok(req) => req,
@@ -629,15 +932,95 @@ impl TrialRobot for OnlineRobot {
                 return Ok(TrialOutcome::Refused { reason, waypoint });
             }
         };
+        self.flange.clear();
+        self.recording = true;
+        let ran = self.run_trial(&approach, &goal, &points);
+        self.recording = false;
+        ran
+    }
+
+    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
+        self.placed.clear();
+        self.placed.extend_from_slice(obstacles);
+        let placed = self.place_obstacles(obstacles);
+        // The truth's scene is the daemon's, whatever happened.
+        if self.scene.is_some() {
+            let sample = self
+                .client
+                .scene(self.options.reply_timeout)
+                .map_err(|e| self.error(e))?;
+            self.scene = mimic_daemon::camera::scene_from_sample(&self.config.scene, &sample);
+        }
+        placed
+    }
+
+    fn trials(&self) -> u64 {
+        self.trials
+    }
+
+    fn truth(&self) -> Option<Truth> {
+        let camera = self.truth_camera.as_ref()?;
+        let scene = self.scene.as_ref()?;
+        let (first, last) = (*self.moments.first()?, *self.moments.last()?);
+        let flange = &self.flange;
+        let path_m: Vec<[f64; 2]> = flange
+            .iter()
+            .filter(|(c, _)| *c as f64 >= first.floor() && *c as f64 <= last.ceil())
+            .map(|(_, p)| [p[0], p[1]])
+            .collect();
+        let at: Vec<[f64; 3]> = self
+            .moments
+            .iter()
+            .map(|&c| flange_at(flange, c))
+            .collect::<Option<_>>()?;
+        let waypoints_px = at
+            .iter()
+            .map(|p| {
+                camera
+                    .project(scene.marker_centre(*p))
+                    .filter(|uv| camera.contains(*uv, 0.0))
+            })
+            .collect();
+        let clearance_m = flange
+            .iter()
+            .filter_map(|(_, p)| scene.tool_clearance(*p))
+            .reduce(f64::min);
+        Some(Truth {
+            path_m,
+            waypoints_m: at.iter().map(|p| [p[0], p[1]]).collect(),
+            waypoints_px,
+            clearance_m,
+        })
+    }
+
+    fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
+        let camera = self.truth_camera.as_ref()?;
+        let scene = self.scene.as_ref()?;
+        let z = self.config.sim.plane.z() + scene.marker().offset;
+        let d = camera.pixel_ray(px[0], px[1])?;
+        let o = camera.position();
+        let t = (z - o[2]) / d[2];
+        (t.is_finite() && t > 0.0).then(|| [o[0] + t * d[0], o[1] + t * d[1]])
+    }
+}
+
+impl OnlineRobot {
+    /// The approach, then the trajectory `goal` through `points`, watched.
+    fn run_trial(
+        &mut self,
+        approach: &CommandRequest,
+        goal: &CommandRequest,
+        points: &[[f64; 2]],
+    ) -> Result<TrialOutcome, RobotError> {
         self.load_path(&points[..1]);
-        if let Ran::Refused { reason, .. } = self.run_goal(&approach, Watch::Nothing)? {
+        if let Ran::Refused { reason, .. } = self.run_goal(approach, Watch::Nothing)? {
             return Ok(TrialOutcome::Refused {
                 reason: format!("the approach to way point 0: {reason}"),
                 waypoint: Some(0),
             });
         }
-        self.load_path(&points);
-        let run = match self.run_goal(&goal, Watch::Everything)? {
+        self.load_path(points);
+        let run = match self.run_goal(goal, Watch::Trajectory)? {
             Ran::Done(run) => run,
             Ran::Refused {
                 reason,
@@ -652,20 +1035,39 @@ impl TrialRobot for OnlineRobot {
         self.last_stretch = factor;
         if factor > 1.0 {
             tracing::debug!(factor, "the daemon slowed the trajectory down");
-            self.path.stretch(factor);
         }
-        let start = run.start as f64;
-        let image = (0..points.len())
+        // The stretched reference passes spline time k·u at goal time k·t.
+        let moments: Vec<f64> = (0..points.len())
             .map(|i| {
                 let t = goal_time_at(&self.path, (i + 1) as f64 * self.path.step());
-                let cycle = start + (t + self.delay_s) / self.dt;
-                sample_track(&self.track, cycle, 2 * self.frame_every)
+                self.moment_cycle(&run, factor, t)
             })
             .collect();
+        // Moments after the last frame: that frame, when it shows the arm at
+        // its end (Tracking::Window ends the goal only when it does).
+        let rest = self
+            .track
+            .last()
+            .filter(|(c, _)| self.at_rest_in(&run, factor, *c))
+            .copied();
+        let image: Vec<Option<[f64; 2]>> = moments
+            .iter()
+            .map(|&cycle| match rest {
+                Some((c, seen)) if c as f64 <= cycle => seen,
+                _ => sample_track(&self.track, cycle, 2 * self.frame_every),
+            })
+            .collect();
+        self.moments = moments;
+        tracing::debug!(
+            frames = ?self.frame_counts(),
+            seen = image.iter().filter(|p| p.is_some()).count(),
+            "trajectory watched"
+        );
         Ok(TrialOutcome::Executed(Observation { image }))
     }
 
-    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
+    /// Replaces this robot's obstacles in the daemon's scene.
+    fn place_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
         let old = std::mem::take(&mut self.obstacles);
         for id in old {
             let req = CommandRequest::remove_obstacle(self.client.next_request_id(), id);
@@ -703,10 +1105,72 @@ impl TrialRobot for OnlineRobot {
         tracing::debug!(ids = ?self.obstacles, "obstacles placed");
         Ok(())
     }
+}
 
-    fn trials(&self) -> u64 {
-        self.trials
+/// Whether `path` (table-plane points in its first two coordinates) moves
+/// less than [`REST_TOLERANCE_M`] from goal time `t` to its end.
+pub fn still_after(path: &ReferencePath, t: f64) -> bool {
+    if !(t.is_finite() && t >= 0.0) {
+        return false;
     }
+    let duration = path.duration();
+    let (then, _, _) = path.sample(t.min(duration));
+    let (end, _, _) = path.sample(duration);
+    (then[0] - end[0]).hypot(then[1] - end[1]) <= REST_TOLERANCE_M
+}
+
+/// The flange at (fractional) `cycle`, linearly interpolated between the
+/// recorded states around it (`flange` in cycle order); the last state after
+/// the last one (the arm at rest once its goal settled), `None` before the
+/// first.
+fn flange_at(flange: &[(u64, [f64; 3])], cycle: f64) -> Option<[f64; 3]> {
+    let (first, _) = flange.first()?;
+    if cycle.is_nan() || cycle < *first as f64 {
+        return None;
+    }
+    let Some(after) = flange.iter().position(|(c, _)| *c as f64 >= cycle) else {
+        return flange.last().map(|(_, p)| *p);
+    };
+    let (cb, b) = flange[after];
+    if after == 0 || cb as f64 == cycle {
+        return Some(b);
+    }
+    let (ca, a) = flange[after - 1];
+    let f = (cycle - ca as f64) / (cb - ca) as f64;
+    Some([0, 1, 2].map(|k| a[k] + f * (b[k] - a[k])))
+}
+
+/// The marker in a frame read where it lies ([`Tracking::Window`]): tracked
+/// in the window `follower` predicts for the frame's cycle (the whole image
+/// when that does not show it), or the fast mode's point; `None` when not
+/// found or the frame is malformed.
+fn look_in_place(
+    follower: &mut WindowTracker,
+    header: &FrameHeader,
+    pixels: &[u8],
+) -> Option<[f64; 2]> {
+    match header.format() {
+        Some(FrameFormat::Rgb8) => {
+            let image = RgbImage::new(
+                header.width as usize,
+                header.height as usize,
+                header.stride as usize,
+                pixels,
+            )
+            .ok()?;
+            follower.track(&image, header.cycle as f64).position()
+        }
+        Some(FrameFormat::Point) => point_of(header),
+        None => None,
+    }
+}
+
+/// The fast mode's marker point of a frame header, when visible and finite.
+fn point_of(h: &FrameHeader) -> Option<[f64; 2]> {
+    (h.point_status() == Some(PointStatus::Visible)
+        && h.point_u.is_finite()
+        && h.point_v.is_finite())
+    .then_some([h.point_u, h.point_v])
 }
 
 /// The DCT goal's coefficients of `theta` (x, then y): `theta`'s, with the
@@ -912,6 +1376,53 @@ mod tests {
         assert_eq!(sample_track(&track, 10.0, 80), None);
         assert_eq!(sample_track(&track, 500.0, 80), None);
         assert_eq!(sample_track(&track, 200.0, 80), None);
+    }
+
+    #[test]
+    fn the_last_frame_before_the_end_shows_the_arm_at_rest() {
+        // A fast, long reach and a curve: from the last frame before the last
+        // way point's moment (at most one frame period, 40 ms, plus the
+        // camera delay before the end) the reference moves less than the
+        // tolerance, stretched or not; half a second before the end it does not.
+        let spec = TrajectorySpec::new([0.625, 0.0]);
+        let reach: Vec<[f64; 2]> = (0..spec.waypoints)
+            .map(|i| {
+                let s = i as f64 / (spec.waypoints - 1) as f64;
+                [0.45 + 0.35 * s, -0.3 + 0.6 * s]
+            })
+            .collect();
+        let curve = spec.decode(&curved(&spec));
+        let delay = servo_delay_s(&DaemonConfig::default());
+        for points in [reach, curve] {
+            let mut path = ReferencePath::default();
+            let as_joints = |p: &[f64; 2]| [p[0], p[1], 0.0, 0.0, 0.0, 0.0];
+            let wp: Vec<Joints> = points.iter().map(as_joints).collect();
+            path.load(&wp[0], &wp, spec.duration_s);
+            let end = path.duration();
+            assert!(still_after(&path, end - 0.040 - delay));
+            assert!(still_after(&path, end));
+            assert!(!still_after(&path, end - 0.5));
+            assert!(!still_after(&path, f64::NAN) && !still_after(&path, -1.0));
+        }
+    }
+
+    #[test]
+    fn the_flange_is_interpolated_between_states_and_held_after_the_last() {
+        let flange = vec![
+            (10, [0.5, 0.0, 0.25]),
+            (11, [0.6, 0.1, 0.25]),
+            (13, [0.8, 0.1, 0.25]),
+        ];
+        let close = |a: Option<[f64; 3]>, b: [f64; 3]| {
+            a.is_some_and(|a| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12))
+        };
+        assert!(close(flange_at(&flange, 10.0), [0.5, 0.0, 0.25]));
+        assert!(close(flange_at(&flange, 10.5), [0.55, 0.05, 0.25]));
+        assert!(close(flange_at(&flange, 12.0), [0.7, 0.1, 0.25]));
+        assert!(close(flange_at(&flange, 40.0), [0.8, 0.1, 0.25]));
+        assert_eq!(flange_at(&flange, 9.5), None);
+        assert_eq!(flange_at(&flange, f64::NAN), None);
+        assert_eq!(flange_at(&[], 1.0), None);
     }
 
     #[test]

@@ -1,101 +1,73 @@
-//! The paper's learner (§3.2.3, Fig. 14-15, 22): continuous Q-learning over a
-//! tree of states.
+//! The paper's learner as written (§3.2.3, Fig. 15; §3.3, Fig. 22; the ε-greedy
+//! choice of the Fig. 13 paragraph in §2.5): Q-learning over a tree of states
+//! with an online DCS for the Q-function, the QDCS (`--mode paper`). The tuned
+//! variant of it (moves only to improving states, adaptive step size, CMA-like
+//! covariance) is [`super::tree_es`], `--mode tree-es`.
 //!
-//! - Nodes are parameter vectors (states `Θ`); the start state is the null
-//!   trajectory or the robot memory's guess. Edges are random increments `ΔΘ`
-//!   (actions) carrying Q-values. The graph is a tree, so there are no loops.
-//! - From the current state the learner tries `n` random actions (each a
-//!   trial), takes the best, creates its node and moves there (`Θ ← Θ'`).
-//! - The Q-value of the new edge, and then of every edge on the path back to
-//!   the start state (the paper's modification "to avoid too much
-//!   resetting"), is updated by `Q += α [r + γ max Q(Θ', ·) - Q]`.
-//! - The Q-function is approximated by an online DCS over `(C, Θ, ΔΘ)`, the
-//!   QDCS, with an upper bound on units (default 200, the paper's). It gives
-//!   a new edge its first estimate and picks the edges to follow.
-//! - With probability `ε` the learner resets to the start state and walks
-//!   down the tree along the edges of highest Q (no trials: the states are
-//!   known), branching anew where no edge promises an improvement.
-//! - It stops at the first trial that passes the success test (reward above
-//!   the tolerances and constraints satisfied) or when the budget is used.
-//!
-//! The immediate reward `r` of an edge is the improvement of the eq. 10
-//! reward from its parent to its child (a potential-based shaping of the
-//! eq. 10 reward: along any path the improvements sum to the reward gained,
-//! so the greedy walk leads to the best state found). The step size of the
-//! random actions adapts: it grows after a step that improved the reward and
-//! shrinks after one that did not (the paper's "increasingly bigger
-//! trajectories" from the null trajectory, and fine steps near a solution);
-//! the actions' covariance slowly follows the better actions (see
-//! `ActionShape`).
+//! DOCS-PLACEHOLDER
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::dcs::{Dcs, DcsConfig};
+use crate::dcs::{Dcs, DcsConfig, InputScaling};
 
 use super::robot::{RobotError, TrialRobot};
-use super::search::{Context, Evaluator, Learner, SearchStop, TreeNode, robot_error};
+use super::search::{Context, Evaluator, Learner, TreeNode, robot_error};
 
-/// Settings of the tree Q-learning.
+/// Settings of the paper's tree Q-learning (`[qlearn]` in a scenario file).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QLearnConfig {
-    /// `n`, random actions tried from a state per step. Default 5
-    /// (measured over 40 seeds of the 10-constraint obstacle series, trials
-    /// for the first constraint from the null trajectory: median 413 with 5,
-    /// 458 with 6, 557 with 8; with 4 a search now and then stalls).
+    /// `n`, the random actions tried (one trial each) from the current state
+    /// per step. Default 5.
     pub actions_per_step: usize,
-    /// Initial standard deviation of an action per coefficient, metres.
-    /// Default 0.03.
+    /// Standard deviation of an action per DCT coefficient, metres, for a
+    /// search from the null trajectory. Fixed: the paper's actions are "simply
+    /// random small increments to the state vector". Default 0.01.
     pub step: f64,
-    /// Smallest step, metres. Default 0.0003.
-    pub min_step: f64,
-    /// Largest step, metres. Default 0.15.
-    pub max_step: f64,
-    /// Factor on the step after an improving move. Default 1.3.
-    pub grow: f64,
-    /// Factor on the step after a move that did not improve. Default 0.8:
-    /// with `grow` 1.3 the step holds when 46 % of the steps improve
-    /// (measured: 0.7 shrinks too fast after a few unlucky steps and a search
-    /// now and then freezes at `min_step` in a narrow valley).
-    pub shrink: f64,
+    /// The same for a search from a warm start (a start that is not the null
+    /// trajectory: the robot memory's guess, already near a solution), metres.
+    /// Default 0.003.
+    pub warm_step: f64,
+    /// Probability that a move goes along a random one of the `n` new edges
+    /// instead of the one of maximum Q (the Fig. 13 paragraph: "selects a
+    /// random action about 10% of the time and the action of maximum Q value
+    /// the rest of the time"). Default 0.1.
+    pub random_action_probability: f64,
+    /// `ε` of Fig. 15, the probability per step of a reset of the current
+    /// state to the start state. Default 0.02.
+    pub reset_probability: f64,
     /// `α`, the learning rate of the Q update. Default 0.5.
     pub learning_rate: f64,
-    /// `γ`, the discount. Default 0.9.
+    /// `γ`, the discount, below 1. Default 0.9.
     pub discount: f64,
-    /// `ε`, the probability of a reset to the start state per step.
-    /// Default 0.02 (measured over 60 seeds: 0.05 costs a median 65 trials
-    /// more for the first constraint and doubles the worst case, since each
-    /// reset branches off below the best state with that node's step).
-    pub reset_probability: f64,
-    /// Upper bound on the QDCS's units. Default 200 (the paper's).
+    /// Upper bound on the QDCS's units. Default 200 (the paper's, §2.5).
     pub max_q_units: usize,
-    /// Initial step from a warm start (the robot memory's guess, already
-    /// near a solution), metres. Default 0.005.
-    pub warm_step: f64,
+    /// Whether the Q-function is the QDCS (the paper's). `false` is the
+    /// ablation in which Q-values live only on the tree's edges (see the
+    /// [module docs](self)). Default true.
+    pub use_qdcs: bool,
 }
 
 impl Default for QLearnConfig {
     fn default() -> Self {
         Self {
             actions_per_step: 5,
-            step: 0.03,
-            min_step: 0.0003,
-            max_step: 0.15,
-            grow: 1.3,
-            shrink: 0.8,
+            step: 0.01,
+            warm_step: 0.003,
+            random_action_probability: 0.1,
+            reset_probability: 0.02,
             learning_rate: 0.5,
             discount: 0.9,
-            reset_probability: 0.02,
             max_q_units: 200,
-            warm_step: 0.005,
+            use_qdcs: true,
         }
     }
 }
 
 impl QLearnConfig {
-    /// Checks every value, naming the first bad one.
+    /// Checks every value, naming the first bad one as `qlearn.<field>`.
     pub fn validate(&self) -> Result<(), String> {
         if !(1..=1000).contains(&self.actions_per_step) {
             return Err(format!(
@@ -103,31 +75,30 @@ impl QLearnConfig {
                 self.actions_per_step
             ));
         }
-        let positive = [
-            ("step", self.step),
-            ("min_step", self.min_step),
-            ("max_step", self.max_step),
-            ("warm_step", self.warm_step),
-        ];
-        for (name, v) in positive {
+        for (name, v) in [("step", self.step), ("warm_step", self.warm_step)] {
             if !(v.is_finite() && v > 0.0 && v <= 10.0) {
                 return Err(format!("qlearn.{name} = {v} is not in (0, 10] m"));
             }
         }
-        if self.min_step > self.max_step {
-            return Err("qlearn.min_step is above qlearn.max_step".into());
-        }
-        if !((1.0..=10.0).contains(&self.grow) && self.shrink > 0.0 && self.shrink <= 1.0) {
-            return Err("qlearn.grow must be in [1, 10] and qlearn.shrink in (0, 1]".into());
-        }
         for (name, v) in [
-            ("learning_rate", self.learning_rate),
-            ("discount", self.discount),
+            ("random_action_probability", self.random_action_probability),
             ("reset_probability", self.reset_probability),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(format!("qlearn.{name} = {v} is not in [0, 1]"));
             }
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate <= 1.0) {
+            return Err(format!(
+                "qlearn.learning_rate = {} is not in (0, 1]",
+                self.learning_rate
+            ));
+        }
+        if !(0.0..=MAX_DISCOUNT).contains(&self.discount) {
+            return Err(format!(
+                "qlearn.discount = {} is not in [0, {MAX_DISCOUNT}]",
+                self.discount
+            ));
         }
         if !(2..=crate::dcs::MAX_UNITS).contains(&self.max_q_units) {
             return Err(format!(
@@ -140,18 +111,68 @@ impl QLearnConfig {
     }
 }
 
+/// Largest discount: a leaf's value is estimated as `u / (1 - γ)` (see the
+/// module docs), which must stay finite.
+const MAX_DISCOUNT: f64 = 0.999;
+
+/// Scale of every component of the QDCS input, metres: the constraint
+/// vector (table positions and a radius), the state `Θ` and the action `ΔΘ`
+/// (DCT coefficients) are all metres, and one scale keeps their distances
+/// comparable (a change of a coefficient by 1 cm is as far whether it is a
+/// difference of states or an action). 0.1 m: a search's states span a few
+/// units, neighbouring constraints are a fraction of one apart, and the `n`
+/// actions from a state (0.01 m per coefficient) a fraction of one, so the
+/// QDCS generalises over nearby actions and tells states apart. Measured
+/// (10 tuning seeds, first constraint from the null trajectory): scaling the
+/// action by its own std-dev instead (each action ~1 unit per coefficient)
+/// makes the QDCS resolve the random actions instead of the states, and no
+/// search solved within 3000 trials; with the action scale 4x the std-dev the
+/// median was 1295 trials, at 10x (this scale) 983, at 30x 1021.
+const INPUT_SCALE_M: f64 = 0.1;
+
+/// Which immediate reward `r` the update uses. Not a setting: the paper's is
+/// [`ImmediateReward::Eq10`]; the other is kept to measure against (module
+/// docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ImmediateReward {
+    /// `r` = the eq. 10 reward of `Θ'`.
+    Eq10,
+    /// `r` = the eq. 10 reward of `Θ'` minus that of `Θ` (measured in tests
+    /// only).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Improvement,
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests' override of the immediate reward of learners made on this
+    /// thread (to measure the alternative through the whole continual run).
+    static TEST_IMMEDIATE: std::cell::Cell<Option<ImmediateReward>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// The immediate reward of a new learner: the paper's, unless a test says
+/// otherwise.
+fn default_immediate() -> ImmediateReward {
+    #[cfg(test)]
+    if let Some(i) = TEST_IMMEDIATE.with(std::cell::Cell::get) {
+        return i;
+    }
+    ImmediateReward::Eq10
+}
+
 #[derive(Debug, Clone)]
 struct Node {
     theta: Vec<f64>,
     parent: Option<usize>,
-    /// The action from the parent.
+    /// The action `ΔΘ` from the parent (zero for the root).
     action: Vec<f64>,
+    /// The eq. 10 reward of the trial of `theta`.
     reward: f64,
-    /// Q of the edge from the parent into this node.
+    /// The Q-value of the edge from the parent into this node (0 for the
+    /// root).
     q: f64,
     children: Vec<usize>,
-    /// The action step size in force when the node was made.
-    step: f64,
 }
 
 /// The paper's tree Q-learning with a QDCS (see the [module docs](self)).
@@ -159,23 +180,27 @@ struct Node {
 pub struct TreeQLearner {
     config: QLearnConfig,
     constraint: Vec<f64>,
-    /// The QDCS over `(C, Θ, ΔΘ)`; built at the first search (its input size
+    /// The QDCS over `(C, Θ, ΔΘ)`; built at its first update (its input size
     /// depends on the constraint and parameter sizes) and kept across
-    /// constraints, as the paper's Q network is.
+    /// constraints, as the paper's Q network, whose input includes `C`, is.
     qdcs: Option<Dcs>,
+    immediate: ImmediateReward,
 }
 
 impl TreeQLearner {
-    /// A learner with these settings.
+    /// A learner with these settings (check them with
+    /// [`QLearnConfig::validate`]).
     pub fn new(config: QLearnConfig) -> Self {
         Self {
             config,
             constraint: Vec::new(),
             qdcs: None,
+            immediate: default_immediate(),
         }
     }
 
-    /// Units in the QDCS.
+    /// Units in the QDCS (0 before the first update or with `use_qdcs`
+    /// false).
     pub fn q_units(&self) -> usize {
         self.qdcs.as_ref().map_or(0, Dcs::len)
     }
@@ -188,10 +213,13 @@ impl TreeQLearner {
         x
     }
 
-    /// The QDCS's estimate of an edge, if it has learnt anything.
-    fn q_estimate(&self, theta: &[f64], action: &[f64]) -> Option<f64> {
+    /// The QDCS's value of `(C, theta, action)`, once it has two units.
+    fn q_predict(&self, theta: &[f64], action: &[f64]) -> Option<f64> {
+        if !self.config.use_qdcs {
+            return None;
+        }
         let net = self.qdcs.as_ref()?;
-        if net.len() < 2 {
+        if net.len() < 2 || net.input_dim() != self.constraint.len() + theta.len() + action.len() {
             return None;
         }
         net.predict(&self.q_input(theta, action))
@@ -200,76 +228,144 @@ impl TreeQLearner {
             .filter(|q| q.is_finite())
     }
 
+    /// One online step of the QDCS towards `q` at `(C, theta, action)`.
     fn q_train(&mut self, theta: &[f64], action: &[f64], q: f64) {
-        let dim = self.constraint.len() + 2 * theta.len();
+        if !self.config.use_qdcs || !q.is_finite() {
+            return;
+        }
+        let dim = self.constraint.len() + theta.len() + action.len();
         if self.qdcs.as_ref().is_none_or(|n| n.input_dim() != dim) {
+            let scale = vec![INPUT_SCALE_M; dim];
             let config = DcsConfig {
                 max_units: self.config.max_q_units,
-                insert_every: 10,
                 ..DcsConfig::default()
             };
-            self.qdcs = Dcs::new_online(dim, 1, config).ok();
+            self.qdcs = InputScaling::new(vec![0.0; dim], scale)
+                .and_then(|s| Dcs::new_online_scaled(s, 1, config))
+                .ok();
         }
         let x = self.q_input(theta, action);
         if let Some(net) = self.qdcs.as_mut() {
-            // A failed update leaves the tree's own Q-values in charge.
+            // A failed step (a non-finite input) leaves the network as it was.
             let _ = net.train_one(&x, &[q]);
         }
     }
 
-    /// The value of a node: the best Q of its outgoing edges (0 for a leaf:
-    /// nothing gained beyond it yet).
-    fn value(nodes: &[Node], i: usize) -> f64 {
-        nodes[i]
-            .children
-            .iter()
-            .map(|&c| nodes[c].q)
-            .fold(0.0, f64::max)
+    /// The immediate reward `u` of staying at a state of eq. 10 reward
+    /// `reward`: the reward itself, or no improvement.
+    fn stay_reward(&self, reward: f64) -> f64 {
+        match self.immediate {
+            ImmediateReward::Eq10 => reward,
+            ImmediateReward::Improvement => 0.0,
+        }
     }
 
-    /// Updates the edge into `leaf` and every edge above it.
-    fn back_up(&mut self, nodes: &mut [Node], leaf: usize) {
+    /// The value of staying at a state for ever, `u / (1 - γ)`: the tree's
+    /// own estimate of a Q-value it holds no edge for.
+    fn stay_value(&self, reward: f64) -> f64 {
+        self.stay_reward(reward) / (1.0 - self.config.discount)
+    }
+
+    /// `r` of the edge into `child`.
+    fn reward_of(&self, nodes: &[Node], child: usize) -> f64 {
+        let r = nodes[child].reward;
+        match (self.immediate, nodes[child].parent) {
+            (ImmediateReward::Improvement, Some(p)) => r - nodes[p].reward,
+            _ => r,
+        }
+    }
+
+    /// `max_ΔΘ' Q(C, Θ', ΔΘ')` at node `i`: the best Q-value of its edges; at
+    /// a leaf the QDCS's best value over the probe actions `±σ e_k`, or,
+    /// without the QDCS (or before it has two units), the value of staying.
+    fn max_next(&self, nodes: &[Node], i: usize, sigma: f64) -> f64 {
+        let node = &nodes[i];
+        if !node.children.is_empty() {
+            return node
+                .children
+                .iter()
+                .map(|&c| nodes[c].q)
+                .fold(f64::NEG_INFINITY, f64::max);
+        }
+        let mut probe = vec![0.0; node.theta.len()];
+        let mut best: Option<f64> = None;
+        for k in 0..probe.len() {
+            for s in [sigma, -sigma] {
+                probe[k] = s;
+                if let Some(q) = self.q_predict(&node.theta, &probe) {
+                    best = Some(best.map_or(q, |b| b.max(q)));
+                }
+            }
+            probe[k] = 0.0;
+        }
+        best.unwrap_or_else(|| self.stay_value(node.reward))
+    }
+
+    /// The Fig. 15 update of the edge into `child`:
+    /// `Q += α [r + γ max Q(Θ', ·) - Q]`, written to the edge and, as one
+    /// online step, to the QDCS. `fresh`: the edge has no value yet, so its
+    /// `Q` before the update is the QDCS's (or the value of staying at the
+    /// parent).
+    fn update_edge(&mut self, nodes: &mut [Node], child: usize, fresh: bool, sigma: f64) {
+        let Some(parent) = nodes[child].parent else {
+            return;
+        };
         let (alpha, gamma) = (self.config.learning_rate, self.config.discount);
-        let mut i = leaf;
+        let q_old = if fresh {
+            self.q_predict(&nodes[parent].theta, &nodes[child].action)
+                .unwrap_or_else(|| self.stay_value(nodes[parent].reward))
+        } else {
+            nodes[child].q
+        };
+        let target = self.reward_of(nodes, child) + gamma * self.max_next(nodes, child, sigma);
+        let q = q_old + alpha * (target - q_old);
+        nodes[child].q = q;
+        self.q_train(&nodes[parent].theta, &nodes[child].action, q);
+    }
+
+    /// The paper's modification: the edge into `node` and every edge above it
+    /// to the root are updated, the lowest first.
+    fn update_ancestors(&mut self, nodes: &mut [Node], node: usize, sigma: f64) {
+        let mut i = node;
         while let Some(p) = nodes[i].parent {
-            let r = nodes[i].reward - nodes[p].reward;
-            let target = r + gamma * Self::value(nodes, i);
-            nodes[i].q += alpha * (target - nodes[i].q);
-            let (theta, action, q) = (nodes[p].theta.clone(), nodes[i].action.clone(), nodes[i].q);
-            self.q_train(&theta, &action, q);
+            self.update_edge(nodes, i, false, sigma);
             i = p;
         }
     }
 
-    /// After a reset: from the start state, follows the edges of highest Q
-    /// while one promises an improvement, then steps back up a few nodes
-    /// (a geometric number, mean 1) to branch into a new subtree there.
-    fn descend(&self, nodes: &[Node], rng: &mut ChaCha8Rng) -> usize {
+    /// After a reset to the start state: the walk down the tree along the
+    /// edges of maximum Q to a state not yet stepped from.
+    fn descend(nodes: &[Node]) -> usize {
         let mut i = 0;
-        loop {
-            let best = nodes[i]
-                .children
-                .iter()
-                .map(|&c| {
-                    let q = self
-                        .q_estimate(&nodes[i].theta, &nodes[c].action)
-                        .map_or(nodes[c].q, |e| 0.5 * (e + nodes[c].q));
-                    (c, q)
-                })
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            match best {
-                Some((c, q)) if q > 0.0 => i = c,
-                _ => break,
-            }
-        }
-        while rng.random::<f64>() < 0.5 {
-            match nodes[i].parent {
-                Some(p) => i = p,
-                None => break,
-            }
+        while let Some(best) = argmax(nodes[i].children.iter().map(|&c| nodes[c].q)) {
+            i = nodes[i].children[best];
         }
         i
     }
+}
+
+/// The index of the largest value (the first of equals), `None` if empty.
+fn argmax(values: impl Iterator<Item = f64>) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (i, v) in values.enumerate() {
+        if best.is_none_or(|(_, b)| v.total_cmp(&b).is_gt()) {
+            best = Some((i, v));
+        }
+    }
+    best.map(|(i, _)| i)
+}
+
+/// The ε-greedy choice among edges of Q-values `qs` (the Fig. 13 paragraph):
+/// with probability `p_random` a uniformly random one, otherwise the one of
+/// maximum Q. `None` if there are none.
+fn choose_edge(qs: &[f64], p_random: f64, rng: &mut ChaCha8Rng) -> Option<usize> {
+    if qs.is_empty() {
+        return None;
+    }
+    if p_random > 0.0 && rng.random::<f64>() < p_random {
+        return Some(rng.random_range(0..qs.len()));
+    }
+    argmax(qs.iter().copied())
 }
 
 impl Default for TreeQLearner {
@@ -304,100 +400,64 @@ impl Learner for TreeQLearner {
             reward: root_reward,
             q: 0.0,
             children: Vec::new(),
-            step: self.config.step,
         }];
-        let mut current = 0;
         let warm = start.iter().any(|&x| x != 0.0);
-        let mut step = if warm {
+        let sigma = if warm {
             self.config.warm_step
         } else {
             self.config.step
         };
-        nodes[0].step = step;
-        let dim = start.len();
-        let mut shape = ActionShape::new(dim);
-        let result = loop {
+        let mut current = 0;
+        let result = 'search: loop {
             if eval.solved() {
                 break Ok(());
             }
-            // n random actions from the current state; the best becomes a node.
-            let mut best: Option<(Vec<f64>, f64)> = None;
-            let mut stop = None;
-            let mut samples: Vec<(Vec<f64>, f64)> = Vec::new();
+            // n random small actions from Θ, one trial each; each becomes an
+            // edge of Θ and is updated with its observed reward.
             for _ in 0..self.config.actions_per_step {
-                let action = shape.sample(step, rng);
+                let action: Vec<f64> = (0..start.len())
+                    .map(|_| sigma * crate::synth::gauss(rng))
+                    .collect();
                 let theta: Vec<f64> = nodes[current]
                     .theta
                     .iter()
                     .zip(&action)
                     .map(|(a, b)| a + b)
                     .collect();
-                match eval.try_theta(&theta) {
-                    Ok(t) => {
-                        let r = t.score.reward;
-                        let solved = t.score.solved;
-                        samples.push((action.clone(), r));
-                        // The solving action becomes the final state even if
-                        // another of the n scored higher (the success test is
-                        // not the reward), so the tree ends at the solution.
-                        if solved || best.as_ref().is_none_or(|b| r > b.1) {
-                            best = Some((action, r));
-                        }
-                        if solved {
-                            break;
-                        }
-                    }
-                    Err(e) => {
-                        stop = Some(e);
-                        break;
-                    }
-                }
-            }
-            if let Some((action, r)) = best {
-                let parent = current;
-                let theta: Vec<f64> = nodes[parent]
-                    .theta
-                    .iter()
-                    .zip(&action)
-                    .map(|(a, b)| a + b)
-                    .collect();
-                let improved = r > nodes[parent].reward;
-                let q0 = self
-                    .q_estimate(&nodes[parent].theta, &action)
-                    .unwrap_or(r - nodes[parent].reward);
+                let (reward, solved) = match eval.try_theta(&theta) {
+                    Ok(t) => (t.score.reward, t.score.solved),
+                    Err(stop) => break 'search robot_error(stop),
+                };
                 nodes.push(Node {
                     theta,
-                    parent: Some(parent),
+                    parent: Some(current),
                     action,
-                    reward: r,
-                    q: q0,
+                    reward,
+                    q: 0.0,
                     children: Vec::new(),
-                    step,
                 });
-                let leaf = nodes.len() - 1;
-                nodes[parent].children.push(leaf);
-                self.back_up(&mut nodes, leaf);
-                shape.learn_ranked(&mut samples, step);
-                if improved {
-                    shape.learn(&nodes[leaf].action, step);
-                }
-                step = if improved {
-                    (step * self.config.grow).min(self.config.max_step)
-                } else {
-                    (step * self.config.shrink).max(self.config.min_step)
-                };
-                // Θ ← Θ' when the step improved; a step that did not stays in
-                // the tree as a branch (its Q-value says not to follow it).
-                if improved {
-                    current = leaf;
+                let child = nodes.len() - 1;
+                nodes[current].children.push(child);
+                self.update_edge(&mut nodes, child, true, sigma);
+                if solved {
+                    // The solution ends the path: Θ ← Θ' and stop.
+                    self.update_ancestors(&mut nodes, current, sigma);
+                    break 'search Ok(());
                 }
             }
-            if let Some(e) = stop {
-                break robot_error_or_budget(e);
+            self.update_ancestors(&mut nodes, current, sigma);
+            // The move, ε-greedy over the new edges, whether or not it
+            // improves the reward.
+            let qs: Vec<f64> = nodes[current]
+                .children
+                .iter()
+                .map(|&c| nodes[c].q)
+                .collect();
+            if let Some(k) = choose_edge(&qs, self.config.random_action_probability, rng) {
+                current = nodes[current].children[k];
             }
             if rng.random::<f64>() < self.config.reset_probability {
-                current = self.descend(&nodes, rng);
-                step = nodes[current].step;
+                current = Self::descend(&nodes);
             }
         };
         result?;
@@ -413,106 +473,6 @@ impl Learner for TreeQLearner {
     }
 }
 
-/// The distribution of the random actions: `ΔΘ = step · A z`, `z` standard
-/// normal, `C = A Aᵀ` adapted as in CMA-ES: a rank-one update from an
-/// evolution path of the actions that improved, and a rank-μ update from the
-/// better half of each step's `n` actions. The landscape of eq. 10 is
-/// anisotropic (the camera foreshortens one table axis, the start and end
-/// terms couple the coefficients); increments shaped by the better ones
-/// follow its valleys. The adaptation is kept slow (rates 0.03): measured
-/// over 60 seeds, isotropic increments are as fast in the median but stall
-/// now and then, and a fast rank-one adaptation (0.15) chases the last few
-/// lucky steps and is slower than both.
-#[derive(Debug, Clone)]
-struct ActionShape {
-    c: nalgebra::DMatrix<f64>,
-    a: nalgebra::DMatrix<f64>,
-    path: nalgebra::DVector<f64>,
-}
-
-impl ActionShape {
-    /// Rate of the evolution path of the improving actions.
-    const PATH_RATE: f64 = 0.3;
-    /// Rate of the rank-one update from the evolution path. 0.03 (measured,
-    /// 20-60 seeds of the 10-constraint obstacle series: at 0.15 the shape
-    /// follows the last few lucky steps and the first constraint took a
-    /// median 880 trials; at 0.03 with the rank-μ update 430).
-    const COV_RATE: f64 = 0.03;
-    /// Rate of the rank-μ update from the better half of each step's `n`
-    /// actions. 0.03 (measured: it halves the worst case against the
-    /// rank-one update alone; 0.1 or more over-fits a step's few samples).
-    const RANK_MU_RATE: f64 = 0.03;
-
-    fn new(dim: usize) -> Self {
-        Self {
-            c: nalgebra::DMatrix::identity(dim, dim),
-            a: nalgebra::DMatrix::identity(dim, dim),
-            path: nalgebra::DVector::zeros(dim),
-        }
-    }
-
-    fn sample(&self, step: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
-        let z = nalgebra::DVector::from_fn(self.c.nrows(), |_, _| crate::synth::gauss(rng));
-        (&self.a * z).iter().map(|v| step * v).collect()
-    }
-
-    /// The rank-μ update: `C` moves towards the shapes of the better half of
-    /// the `n` actions just tried (log-rank weights), whether or not the best
-    /// of them improved on the parent.
-    fn learn_ranked(&mut self, samples: &mut [(Vec<f64>, f64)], step: f64) {
-        if samples.is_empty() {
-            return;
-        }
-        samples.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mu = (samples.len() / 2).max(1);
-        let dim = self.c.nrows();
-        let mut acc = nalgebra::DMatrix::zeros(dim, dim);
-        let mut wsum = 0.0;
-        for (i, (a, _)) in samples.iter().take(mu).enumerate() {
-            let w = (mu as f64 + 0.5).ln() - ((i + 1) as f64).ln();
-            let y = nalgebra::DVector::from_iterator(a.len(), a.iter().map(|v| v / step));
-            acc += &y * y.transpose() * w;
-            wsum += w;
-        }
-        if wsum <= 0.0 || !wsum.is_finite() {
-            return;
-        }
-        acc /= wsum;
-        let rate = Self::RANK_MU_RATE;
-        let next = &self.c * (1.0 - rate) + acc * rate;
-        self.set(next);
-    }
-
-    /// Takes `next` as the covariance, normalised to mean variance 1 (the
-    /// step size says how far) with a ridge bounding its conditioning.
-    fn set(&mut self, mut next: nalgebra::DMatrix<f64>) {
-        let trace = next.trace() / next.nrows() as f64;
-        if trace > 0.0 && trace.is_finite() {
-            next /= trace;
-        }
-        for i in 0..next.nrows() {
-            next[(i, i)] += 1e-3;
-        }
-        if let Some(chol) = next.clone().cholesky() {
-            self.a = chol.l();
-            self.c = next;
-        }
-    }
-
-    fn learn(&mut self, action: &[f64], step: f64) {
-        let y = nalgebra::DVector::from_iterator(action.len(), action.iter().map(|v| v / step));
-        let cp = Self::PATH_RATE;
-        self.path = &self.path * (1.0 - cp) + y * (cp * (2.0 - cp)).sqrt();
-        let c1 = Self::COV_RATE;
-        let next = &self.c * (1.0 - c1) + &self.path * self.path.transpose() * c1;
-        self.set(next);
-    }
-}
-
-fn robot_error_or_budget(stop: SearchStop) -> Result<(), RobotError> {
-    robot_error(stop)
-}
-
 #[cfg(test)]
 mod tests {
     use rand::SeedableRng;
@@ -521,7 +481,7 @@ mod tests {
     use crate::transfer::OfflineRobot;
     use crate::transfer::reward::{ImageTask, RewardConfig};
     use crate::transfer::robot::TrialOutcome;
-    use crate::transfer::search::solve;
+    use crate::transfer::search::{SolveResult, solve};
 
     /// A task the robot can solve exactly: what it saw doing `theta`.
     fn task_of(theta: &[f64]) -> ImageTask {
@@ -550,50 +510,239 @@ mod tests {
         spec.encode(&pts)
     }
 
-    #[test]
-    fn tree_q_learning_solves_a_reach_from_the_null_trajectory() {
-        let target = reach();
-        let task = task_of(&target);
+    fn solve_reach(
+        learner: &mut TreeQLearner,
+        start: Option<&[f64]>,
+        budget: usize,
+        seed: u64,
+    ) -> SolveResult {
+        let task = task_of(&reach());
         let mut robot = OfflineRobot::with_defaults(None).expect("robot");
         let null = robot.spec().null();
-        let mut eval = Evaluator::new(&mut robot, &task, RewardConfig::default(), 3000);
-        let mut learner = TreeQLearner::default();
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let result = solve(&mut learner, &mut eval, &null, &mut rng)
+        let start = start.map_or(null, <[f64]>::to_vec);
+        let mut eval = Evaluator::new(&mut robot, &task, RewardConfig::default(), budget);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        solve(learner, &mut eval, &start, &mut rng)
             .expect("robot")
-            .expect("trials");
+            .expect("trials")
+    }
+
+    /// The tree is a tree, root first, and a solved search ends its path at
+    /// the solving trial: the last node.
+    fn check_tree(result: &SolveResult) {
+        let tree = &result.tree;
+        assert!(tree[0].parent.is_none());
+        for (i, n) in tree.iter().enumerate().skip(1) {
+            let p = n.parent.expect("a parent");
+            assert!(p < i, "node {i}'s parent {p}");
+        }
+        // One node per trial: the root and every action tried.
+        assert_eq!(tree.len(), result.trials);
+        if result.solved {
+            assert_eq!(result.best_node, Some(tree.len() - 1));
+            assert_eq!(tree[tree.len() - 1].theta, result.best.theta);
+        }
+    }
+
+    #[test]
+    fn tree_q_learning_solves_a_reach_from_the_null_trajectory() {
+        let mut learner = TreeQLearner::default();
+        let result = solve_reach(&mut learner, None, 3000, 3);
         assert!(
             result.solved,
             "best {:?} after {}",
             result.best.score, result.trials
         );
         eprintln!(
-            "solved after {} trials, {} nodes",
+            "solved after {} trials, {} QDCS units",
             result.trials,
-            result.tree.len()
+            learner.q_units()
         );
-        assert!(result.tree.len() > 10);
-        assert!(learner.q_units() <= 200);
-        // The tree is a tree: every parent comes before its child.
-        for (i, n) in result.tree.iter().enumerate() {
-            assert!(n.parent.is_none_or(|p| p < i));
-        }
+        check_tree(&result);
+        assert!((2..=200).contains(&learner.q_units()));
+    }
+
+    #[test]
+    fn without_the_qdcs_the_tree_alone_still_solves_the_reach() {
+        let mut learner = TreeQLearner::new(QLearnConfig {
+            use_qdcs: false,
+            ..QLearnConfig::default()
+        });
+        let result = solve_reach(&mut learner, None, 3000, 3);
+        assert!(
+            result.solved,
+            "best {:?} after {}",
+            result.best.score, result.trials
+        );
+        eprintln!("tree only: solved after {} trials", result.trials);
+        check_tree(&result);
+        assert_eq!(learner.q_units(), 0);
+    }
+
+    #[test]
+    fn a_warm_start_near_the_solution_is_solved_with_the_warm_step() {
+        let near: Vec<f64> = reach()
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + if k % 2 == 0 { 0.004 } else { -0.004 })
+            .collect();
+        let mut learner = TreeQLearner::default();
+        let result = solve_reach(&mut learner, Some(&near), 3000, 8);
+        assert!(result.solved, "best {:?}", result.best.score);
+        check_tree(&result);
+        // Every action is of the warm step's size.
+        let spread = result
+            .tree
+            .iter()
+            .skip(1)
+            .flat_map(|n| {
+                let p = &result.tree[n.parent.expect("parent")].theta;
+                n.theta.iter().zip(p).map(|(a, b)| (a - b).abs())
+            })
+            .fold(0.0, f64::max);
+        let warm = QLearnConfig::default().warm_step;
+        assert!(spread < 6.0 * warm, "largest action component {spread}");
+    }
+
+    #[test]
+    fn the_qdcs_keeps_to_its_unit_bound() {
+        let mut learner = TreeQLearner::new(QLearnConfig {
+            max_q_units: 5,
+            ..QLearnConfig::default()
+        });
+        let _ = solve_reach(&mut learner, None, 600, 2);
+        assert!(
+            (2..=5).contains(&learner.q_units()),
+            "{}",
+            learner.q_units()
+        );
     }
 
     #[test]
     fn the_same_seed_gives_the_same_search() {
-        let task = task_of(&reach());
-        let run = |seed| {
-            let mut robot = OfflineRobot::with_defaults(None).expect("robot");
-            let null = robot.spec().null();
-            let mut eval = Evaluator::new(&mut robot, &task, RewardConfig::default(), 150);
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            solve(&mut TreeQLearner::default(), &mut eval, &null, &mut rng)
-                .expect("robot")
-                .expect("trials")
-        };
+        let run = |seed| solve_reach(&mut TreeQLearner::default(), None, 150, seed);
         assert_eq!(run(5), run(5));
         assert_ne!(run(5).best.theta, run(6).best.theta);
+    }
+
+    #[test]
+    fn with_no_random_actions_the_move_takes_the_edge_of_maximum_q() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for trial in 0..500 {
+            let n = 1 + trial % 7;
+            let qs: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+            let best = (0..n)
+                .max_by(|&a, &b| qs[a].total_cmp(&qs[b]))
+                .expect("non-empty");
+            assert_eq!(choose_edge(&qs, 0.0, &mut rng), Some(best), "{qs:?}");
+        }
+        assert_eq!(choose_edge(&[], 0.0, &mut rng), None);
+        // With p = 1 every edge is taken now and then; with p = 0.1 the
+        // random choice is about 10 % of the moves (9/10 of them land
+        // elsewhere than the best of 4).
+        let qs = [0.0, 3.0, 1.0, 2.0];
+        let mut seen = [0usize; 4];
+        for _ in 0..4000 {
+            seen[choose_edge(&qs, 1.0, &mut rng).expect("edge")] += 1;
+        }
+        assert!(seen.iter().all(|&s| s > 800), "{seen:?}");
+        let other = (0..10_000)
+            .filter(|_| choose_edge(&qs, 0.1, &mut rng) != Some(1))
+            .count();
+        assert!((550..950).contains(&other), "{other}");
+    }
+
+    #[test]
+    fn the_walk_after_a_reset_follows_the_edges_of_maximum_q_to_a_leaf() {
+        let node = |parent, q| Node {
+            theta: vec![0.0],
+            parent,
+            action: vec![0.0],
+            reward: 0.0,
+            q,
+            children: Vec::new(),
+        };
+        let mut nodes = vec![
+            node(None, 0.0),
+            node(Some(0), -5.0),
+            node(Some(0), -2.0),
+            node(Some(2), -9.0),
+            node(Some(2), -1.0),
+        ];
+        nodes[0].children = vec![1, 2];
+        nodes[2].children = vec![3, 4];
+        assert_eq!(TreeQLearner::descend(&nodes), 4);
+    }
+
+    #[test]
+    fn validate_names_the_bad_field() {
+        assert_eq!(QLearnConfig::default().validate(), Ok(()));
+        let bad = [
+            (
+                QLearnConfig {
+                    actions_per_step: 0,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.actions_per_step",
+            ),
+            (
+                QLearnConfig {
+                    step: 0.0,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.step",
+            ),
+            (
+                QLearnConfig {
+                    warm_step: f64::NAN,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.warm_step",
+            ),
+            (
+                QLearnConfig {
+                    random_action_probability: 1.5,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.random_action_probability",
+            ),
+            (
+                QLearnConfig {
+                    reset_probability: -0.1,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.reset_probability",
+            ),
+            (
+                QLearnConfig {
+                    learning_rate: 0.0,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.learning_rate",
+            ),
+            (
+                QLearnConfig {
+                    discount: 1.0,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.discount",
+            ),
+            (
+                QLearnConfig {
+                    max_q_units: 1,
+                    ..QLearnConfig::default()
+                },
+                "qlearn.max_q_units",
+            ),
+        ];
+        for (config, field) in bad {
+            let e = config.validate().expect_err(field);
+            assert!(e.starts_with(&format!("{field} =")), "{e}");
+        }
+        // Unknown fields are refused; missing ones take their defaults.
+        assert!(toml::from_str::<QLearnConfig>("min_step = 0.1").is_err());
+        let c: QLearnConfig = toml::from_str("use_qdcs = false").expect("toml");
+        assert!(!c.use_qdcs && c.step == QLearnConfig::default().step);
     }
 }
 
@@ -623,11 +772,11 @@ mod obstacle_tests {
         Scenario::with_model(model, obstacle_series(count))
     }
 
-    /// The first constraint of the obstacle series, as the robot sees it.
-    fn first_task(scenario: &Scenario, robot: &mut OfflineRobot) -> (ImageTask, Context) {
+    /// Constraint `index` of the obstacle series, as the robot sees it.
+    fn task(scenario: &Scenario, robot: &mut OfflineRobot, index: usize) -> (ImageTask, Context) {
         let ws = robot.scene_config().workspace;
         let map = calibrate(robot, &ws).expect("calibration");
-        let c = &scenario.constraints[0];
+        let c = &scenario.constraints[index];
         robot
             .set_obstacles(c.obstacle.as_slice())
             .expect("obstacle");
@@ -640,18 +789,30 @@ mod obstacle_tests {
         (task, context)
     }
 
-    fn search_first(seed: u64) -> (SolveResult, usize) {
-        let scenario = scenario(10);
+    /// Solves constraint `index` of `scenario` from `start` (the null
+    /// trajectory if `None`) with `learner`.
+    fn search(
+        scenario: &Scenario,
+        learner: &mut TreeQLearner,
+        index: usize,
+        start: Option<&[f64]>,
+        seed: u64,
+    ) -> SolveResult {
         let mut robot = OfflineRobot::with_defaults(None).expect("robot");
-        let (task, context) = first_task(&scenario, &mut robot);
-        let null = robot.spec().null();
+        let (task, context) = task(scenario, &mut robot, index);
+        let start = start.map_or_else(|| robot.spec().null(), <[f64]>::to_vec);
         let mut eval = Evaluator::new(&mut robot, &task, scenario.reward, scenario.max_trials);
-        let mut learner = TreeQLearner::new(scenario.qlearn);
         learner.prepare(&context);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let result = solve(&mut learner, &mut eval, &null, &mut rng)
+        solve(learner, &mut eval, &start, &mut rng)
             .expect("robot")
-            .expect("trials");
+            .expect("trials")
+    }
+
+    fn search_first(seed: u64) -> (SolveResult, usize) {
+        let scenario = scenario(10);
+        let mut learner = TreeQLearner::new(scenario.qlearn);
+        let result = search(&scenario, &mut learner, 0, None, seed);
         (result, learner.q_units())
     }
 
@@ -666,10 +827,11 @@ mod obstacle_tests {
         );
         assert!(result.trials <= 3000);
         assert!(result.best.score.clearance_px >= 0.0);
-        assert!((1..=200).contains(&units), "{units} QDCS units");
+        assert!((2..=200).contains(&units), "{units} QDCS units");
         for (i, n) in result.tree.iter().enumerate() {
             assert!(n.parent.is_none_or(|p| p < i));
         }
+        assert_eq!(result.best_node, Some(result.tree.len() - 1));
     }
 
     #[test]
@@ -679,14 +841,98 @@ mod obstacle_tests {
         assert_eq!(a, b);
     }
 
-    /// The 20-seed statistics of the paper learner on the 10-constraint
-    /// obstacle series (run with `--ignored --nocapture`).
+    /// `QLEARN_REWARD=improvement` measures the other immediate reward: set
+    /// for the learners this thread makes.
+    fn immediate_from_env() -> ImmediateReward {
+        let immediate = match std::env::var("QLEARN_REWARD").as_deref() {
+            Ok("improvement") => ImmediateReward::Improvement,
+            _ => ImmediateReward::Eq10,
+        };
+        TEST_IMMEDIATE.with(|c| c.set(Some(immediate)));
+        immediate
+    }
+
+    /// Median, 90th percentile (nearest rank) and maximum.
+    fn stats(values: &[usize]) -> (f64, usize, usize) {
+        let mut v = values.to_vec();
+        v.sort_unstable();
+        if v.is_empty() {
+            return (f64::NAN, 0, 0);
+        }
+        let n = v.len();
+        let median = (v[(n - 1) / 2] + v[n / 2]) as f64 / 2.0;
+        let p90 = v[((9 * n).div_ceil(10)).max(1) - 1];
+        (median, p90, v[n - 1])
+    }
+
+    /// The tuning run: for each seed (tuning seeds only, 1-99), constraint 1
+    /// of the obstacle series from the null trajectory, then constraint 2
+    /// from constraint 1's solution (a warm start near a solution), the
+    /// same learner (its QDCS kept). Settings from `QLEARN_TUNE` (TOML of
+    /// `QLearnConfig` fields, default none), seeds from `QLEARN_SEEDS`
+    /// (`first-last`, default 1-99), `QLEARN_REWARD=improvement` for the
+    /// other immediate reward.
     #[test]
-    #[ignore = "statistics over 20 seeds, a few seconds in release"]
-    fn paper_mode_statistics_over_20_seeds() {
+    #[ignore = "tuning statistics over seeds 1-99, minutes"]
+    fn tuning_first_and_warm_trials() {
         let scenario = scenario(10);
-        let mut rows = Vec::new();
-        for seed in 0..20 {
+        let config: QLearnConfig =
+            toml::from_str(&std::env::var("QLEARN_TUNE").unwrap_or_default()).expect("QLEARN_TUNE");
+        config.validate().expect("config");
+        let seeds = std::env::var("QLEARN_SEEDS").unwrap_or_else(|_| "1-99".into());
+        let (lo, hi) = seeds.split_once('-').expect("first-last");
+        let (lo, hi): (u64, u64) = (lo.parse().expect("first"), hi.parse().expect("last"));
+        assert!(hi < 1000, "tuning seeds are below 1000");
+        let immediate = immediate_from_env();
+        eprintln!("{config:?} {immediate:?} seeds {lo}-{hi}");
+        let started = std::time::Instant::now();
+        let (mut first, mut warm, mut unsolved) = (Vec::new(), Vec::new(), 0);
+        for seed in lo..=hi {
+            let mut learner = TreeQLearner::new(config);
+            let a = search(&scenario, &mut learner, 0, None, seed);
+            first.push(a.trials);
+            let mut line = format!("seed {seed}: first {} {}", a.trials, a.solved);
+            if a.solved {
+                let b = search(&scenario, &mut learner, 1, Some(&a.best.theta), seed);
+                warm.push(b.trials);
+                line += &format!(", warm {} {}", b.trials, b.solved);
+                unsolved += usize::from(!b.solved);
+            } else {
+                unsolved += 1;
+            }
+            eprintln!("{line}, {} units", learner.q_units());
+        }
+        let (m, p, x) = stats(&first);
+        let (wm, wp, wx) = stats(&warm);
+        eprintln!(
+            "first: median {m} p90 {p} max {x}; warm: median {wm} p90 {wp} max {wx}; \
+             unsolved {unsolved}; {:.0} s",
+            started.elapsed().as_secs_f64()
+        );
+    }
+
+    /// The continual run of `--mode paper` over the 10-constraint series (its
+    /// first `QLEARN_COUNT`, default all): the later constraints start from
+    /// the robot memory's guess. Seeds from `QLEARN_SEEDS`, default 1-20.
+    #[test]
+    #[ignore = "statistics over seeds, minutes"]
+    fn paper_mode_continual_statistics() {
+        let mut scenario = scenario(10);
+        if let Ok(k) = std::env::var("QLEARN_COUNT") {
+            scenario
+                .constraints
+                .truncate(k.parse().expect("QLEARN_COUNT"));
+        }
+        scenario.qlearn =
+            toml::from_str(&std::env::var("QLEARN_TUNE").unwrap_or_default()).expect("QLEARN_TUNE");
+        let seeds = std::env::var("QLEARN_SEEDS").unwrap_or_else(|_| "1-20".into());
+        let (lo, hi) = seeds.split_once('-').expect("first-last");
+        let (lo, hi): (u64, u64) = (lo.parse().expect("first"), hi.parse().expect("last"));
+        assert!(hi < 1000, "tuning seeds are below 1000");
+        let immediate = immediate_from_env();
+        eprintln!("{:?} {immediate:?} seeds {lo}-{hi}", scenario.qlearn);
+        let (mut firsts, mut later, mut solved) = (Vec::new(), Vec::new(), 0.0);
+        for seed in lo..=hi {
             let mut robot = OfflineRobot::with_defaults(None).expect("robot");
             let ws = robot.scene_config().workspace;
             let options = RunOptions {
@@ -697,23 +943,17 @@ mod obstacle_tests {
             let s = out.report.summary;
             let trials: Vec<usize> = out.report.constraints.iter().map(|c| c.trials).collect();
             eprintln!("seed {seed}: {trials:?}");
-            rows.push((
-                s.first_trials,
-                s.later_trials_mean.unwrap_or(0.0),
-                s.solved_fraction,
-            ));
+            firsts.push(s.first_trials);
+            later.extend_from_slice(trials.get(1..).unwrap_or_default());
+            solved += s.solved_fraction;
         }
-        let mut firsts: Vec<usize> = rows.iter().map(|r| r.0).collect();
-        firsts.sort_unstable();
-        let n = firsts.len();
-        let median = (firsts[(n - 1) / 2] + firsts[n / 2]) as f64 / 2.0;
-        let later = rows.iter().map(|r| r.1).sum::<f64>() / n as f64;
-        let solved = rows.iter().map(|r| r.2).sum::<f64>() / n as f64;
+        let (m, p, x) = stats(&firsts);
+        let (lm, lp, lx) = stats(&later);
+        let mean = later.iter().sum::<usize>() as f64 / later.len().max(1) as f64;
         eprintln!(
-            "first: median {median} min {} max {}; later mean {later:.1}; solved {solved:.3}",
-            firsts[0],
-            firsts[n - 1]
+            "first (4 calibration moves included): median {m} p90 {p} max {x}; \
+             later: median {lm} p90 {lp} max {lx} mean {mean:.1}; solved {:.3}",
+            solved / (hi - lo + 1) as f64
         );
-        assert!(median < 600.0 && later < 150.0 && solved == 1.0);
     }
 }

@@ -200,6 +200,31 @@ pub trait TrialRobot {
     }
 }
 
+/// Counts trials of an inner robot, e.g. to give every constraint its own count.
+impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
+    fn spec(&self) -> &TrajectorySpec {
+        (**self).spec()
+    }
+    fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError> {
+        (**self).visit(xy)
+    }
+    fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
+        (**self).try_trajectory(theta)
+    }
+    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
+        (**self).set_obstacles(obstacles)
+    }
+    fn trials(&self) -> u64 {
+        (**self).trials()
+    }
+    fn truth(&self) -> Option<Truth> {
+        (**self).truth()
+    }
+    fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
+        (**self).true_table_point(px)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,30 +258,5 @@ mod tests {
         // A preference for the other side is honoured when it clears.
         let v = transit_via(a, b, &[off], 0.03, |p| p[0] > 0.6).expect("round");
         assert!(v[0][0] > 0.6, "{v:?}");
-    }
-}
-
-/// Counts trials of an inner robot, e.g. to give every constraint its own count.
-impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
-    fn spec(&self) -> &TrajectorySpec {
-        (**self).spec()
-    }
-    fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError> {
-        (**self).visit(xy)
-    }
-    fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
-        (**self).try_trajectory(theta)
-    }
-    fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
-        (**self).set_obstacles(obstacles)
-    }
-    fn trials(&self) -> u64 {
-        (**self).trials()
-    }
-    fn truth(&self) -> Option<Truth> {
-        (**self).truth()
-    }
-    fn true_table_point(&self, px: [f64; 2]) -> Option<[f64; 2]> {
-        (**self).true_table_point(px)
     }
 }

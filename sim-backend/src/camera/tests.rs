@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::EePlane;
-use crate::scene::{Obstacle, SceneConfig};
+use crate::scene::{Obstacle, SceneConfig, Workspace};
 
 fn ideal() -> CameraConfig {
     CameraConfig {
@@ -671,4 +671,167 @@ fn scene_from_config_renders_its_obstacles() {
     let img = render(&mut r, &scene, [f64::NAN; 3], 0);
     let top = r.camera().project([0.625, 0.0, 0.1]).unwrap();
     assert!((hue(pixel(&img, 800, top)) - hue(OBSTACLE_RGB)).abs() < 3.0);
+}
+
+/// Largest distance, pixels, of the projected workspace edges (at height `z`)
+/// from the straight lines through their projected corners.
+fn edge_sag(camera: &Camera, z: f64) -> f64 {
+    let c = Workspace::default().corners;
+    let mut worst: f64 = 0.0;
+    for i in 0..4 {
+        let (a, b) = (c[i], c[(i + 1) % 4]);
+        let pa = camera.project([a[0], a[1], z]).unwrap();
+        let pb = camera.project([b[0], b[1], z]).unwrap();
+        let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+        for k in 0..=50 {
+            let t = k as f64 / 50.0;
+            let p = camera
+                .project([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), z])
+                .unwrap();
+            let off = (dx * (p[1] - pa[1]) - dy * (p[0] - pa[0])).abs() / dx.hypot(dy);
+            worst = worst.max(off);
+        }
+    }
+    worst
+}
+
+/// Distance, pixels, between the projected workspace centre (at height `z`)
+/// and the crossing of the projected diagonals, where any homography of the
+/// four corners puts the centre of the rectangle.
+fn centre_off_homography(camera: &Camera, z: f64) -> f64 {
+    let c = Workspace::default().corners;
+    let p: Vec<[f64; 2]> = c
+        .iter()
+        .map(|q| camera.project([q[0], q[1], z]).unwrap())
+        .collect();
+    // p0 + s (p2 − p0) = p1 + t (p3 − p1).
+    let (d1, d2) = (
+        [p[2][0] - p[0][0], p[2][1] - p[0][1]],
+        [p[3][0] - p[1][0], p[3][1] - p[1][1]],
+    );
+    let r = [p[1][0] - p[0][0], p[1][1] - p[0][1]];
+    let det = d1[0] * (-d2[1]) - d1[1] * (-d2[0]);
+    let s = (r[0] * (-d2[1]) - r[1] * (-d2[0])) / det;
+    let cross = [p[0][0] + s * d1[0], p[0][1] + s * d1[1]];
+    let m = Workspace::default().centre();
+    let centre = camera.project([m[0], m[1], z]).unwrap();
+    (centre[0] - cross[0]).hypot(centre[1] - cross[1])
+}
+
+#[test]
+fn strong_distortion_bends_the_workspace_by_pixels() {
+    let default = Camera::new(&clean_distorted()).unwrap();
+    let strong_config = clean_distorted().with_strong_distortion();
+    assert_eq!((strong_config.k1, strong_config.k2), (-1.5, 1.2));
+    let strong = Camera::new(&strong_config).unwrap();
+    let (mz, tz) = (marker_z(), 0.0);
+    let (sag_default, sag_marker, sag_table) = (
+        edge_sag(&default, mz),
+        edge_sag(&strong, mz),
+        edge_sag(&strong, tz),
+    );
+    assert!(sag_default < 0.1, "{sag_default}");
+    assert!((2.0..2.5).contains(&sag_marker), "{sag_marker}");
+    assert!((2.5..3.1).contains(&sag_table), "{sag_table}");
+    let (off_default, off_strong) = (
+        centre_off_homography(&default, mz),
+        centre_off_homography(&strong, mz),
+    );
+    assert!(off_default < 0.15, "{off_default}");
+    assert!(off_strong > 2.0, "{off_strong}");
+    // The whole table is still in the image.
+    let s = Scene::default();
+    for x in s.table_x() {
+        for y in s.table_y() {
+            let uv = strong.project([x, y, 0.0]).unwrap();
+            assert!(strong.contains(uv, 10.0), "{uv:?}");
+        }
+    }
+    // Any image size: the lens never folds over.
+    let big = CameraConfig {
+        width: 4096,
+        height: 4096,
+        cx: 2048.0,
+        cy: 2048.0,
+        ..strong_config
+    };
+    big.validate().unwrap();
+    println!(
+        "edge sag: default {sag_default:.2} px, strong {sag_marker:.2} px (marker), \
+         {sag_table:.2} px (table); centre off the corner homography: \
+         {off_default:.2} px vs {off_strong:.2} px"
+    );
+}
+
+#[test]
+fn a_moved_camera_turns_and_shifts_rigidly() {
+    let camera = Camera::new(&ideal()).unwrap();
+    // Identity.
+    let same = camera.moved([0.0; 3], [0.0; 3], 0.0).unwrap();
+    assert_eq!(
+        (same.rotation(), same.position()),
+        (camera.rotation(), camera.position())
+    );
+    // A shift moves the centre and keeps the axes: a point moved with it
+    // projects where it did.
+    let p = [0.6, 0.1, 0.3];
+    let shift = [0.01, -0.02, 0.005];
+    let shifted = camera.moved(shift, [0.0, 0.0, 1.0], 0.0).unwrap();
+    assert_eq!(shifted.rotation(), camera.rotation());
+    let a = camera.project(p).unwrap();
+    let b = shifted
+        .project([p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]])
+        .unwrap();
+    assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+    // A turn about the vertical through the camera: a point turned with it
+    // projects where it did; the horizon stays level, and the configuration
+    // rebuilds the same camera.
+    let angle = 0.5f64.to_radians();
+    let turned = camera.moved([0.0; 3], [0.0, 0.0, 2.0], angle).unwrap();
+    let c = camera.position();
+    let (s, co) = angle.sin_cos();
+    let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+    let q = [
+        c[0] + co * d[0] - s * d[1],
+        c[1] + s * d[0] + co * d[1],
+        c[2] + d[2],
+    ];
+    let a2 = turned.project(q).unwrap();
+    assert!((a[0] - a2[0]).abs() < 1e-9 && (a[1] - a2[1]).abs() < 1e-9);
+    let rebuilt = Camera::new(turned.config()).unwrap();
+    for (r1, r2) in rebuilt.rotation().iter().zip(turned.rotation().iter()) {
+        for (x, y) in r1.iter().zip(r2) {
+            assert!((x - y).abs() < 1e-12);
+        }
+    }
+    // Half a degree of pan moves a fixed point by about fx·0.5° ≈ 7.9 px.
+    let moved_px = turned.project(p).unwrap();
+    let du = (moved_px[0] - a[0]).hypot(moved_px[1] - a[1]);
+    assert!((7.0..8.5).contains(&du), "{du}");
+    // A roll about the optical axis is kept in the camera.
+    let forward = camera.rotation()[2];
+    let rolled = camera.moved([0.0; 3], forward, 0.1).unwrap();
+    let centre_ray = rolled.pixel_ray(400.0, 300.0).unwrap();
+    assert!((0..3).all(|i| (centre_ray[i] - forward[i]).abs() < 1e-9));
+    assert!(
+        rolled.rotation()[0][2].abs() > 0.05,
+        "rolled: x axis not level"
+    );
+    // Refused.
+    assert!(
+        camera
+            .moved([f64::NAN, 0.0, 0.0], [0.0, 0.0, 1.0], 0.0)
+            .is_err()
+    );
+    assert!(camera.moved([0.0; 3], [0.0; 3], 0.1).is_err());
+    assert!(
+        camera
+            .moved([0.0; 3], [0.0, 0.0, 1.0], f64::INFINITY)
+            .is_err()
+    );
+    assert!(
+        camera
+            .moved([200.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.0)
+            .is_err()
+    );
 }

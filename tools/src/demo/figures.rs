@@ -3,8 +3,11 @@
 //! - `transfer-constraints.png`: one panel per constraint, the human path
 //!   (solid) and the path the robot's camera saw on its best trial (dashed,
 //!   dots at the way points) in image pixels, v downwards, with the obstacle
-//!   and the start and end, the reward on top (the paper's Fig. 23-25).
-//! - `human-vs-robot.png`: all constraints overlaid.
+//!   and the start and end, the reward on top (the paper's Fig. 23-25). Each
+//!   panel is scaled to its own scene (the scenes' starts and ends differ),
+//!   at equal scales on u and v.
+//! - `human-vs-robot.png`: all constraints overlaid on one image frame, each
+//!   with its own start and end.
 //! - `q-tree.png`: the paper learner's Q-tree on the first constraint,
 //!   projected on the first DCT coefficient of x and of y (Fig. 22).
 
@@ -13,6 +16,7 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, anyhow};
 use mimic_learner::transfer::continual::{ConstraintDetail, ConstraintReport};
+use mimic_learner::transfer::scenario::Constraint;
 use mimic_learner::transfer::search::TreeNode;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -86,15 +90,16 @@ pub fn write_all(dir: &Path, online: &Online, paper: &PaperRun) -> anyhow::Resul
 
     let report = &online.outcome.report.constraints;
     let details = &online.outcome.details;
+    let scenes = &online.scenes;
     let path = dir.join("transfer-constraints.png");
     png(&path, grid_size(details.len()), |root| {
-        draw_constraints(root, report, details)
+        draw_constraints(root, report, scenes, details)
     })?;
     files.written.push(path);
 
     let path = dir.join("human-vs-robot.png");
-    png(&path, (1100, 900), |root| {
-        draw_overlay(root, report, details)
+    png(&path, (1100 + OVERLAY_LEGEND, 900), |root| {
+        draw_overlay(root, report, scenes, details)
     })?;
     files.written.push(path);
 
@@ -138,6 +143,8 @@ fn columns(n: usize) -> usize {
 }
 
 const PANEL: (u32, u32) = (380, 360);
+/// Width of the overlay's legend beside its plot, pixels.
+const OVERLAY_LEGEND: u32 = 330;
 const GRID_TITLE: u32 = 70;
 
 fn grid_size(n: usize) -> (u32, u32) {
@@ -209,16 +216,21 @@ fn circle_points(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The radius in the constraint's name ("obstacle r=25 mm at ..."), for
-/// short captions.
-fn short_name(name: &str) -> String {
-    name.split(" at ").next().unwrap_or(name).to_owned()
+/// A short caption of scene `i`: its obstacle's radius (the panel shows
+/// where its start, end and obstacle are).
+fn short_name(scenes: &[Constraint], i: usize, report: Option<&ConstraintReport>) -> String {
+    match scenes.get(i).map(|c| c.obstacle) {
+        Some(Some(o)) => format!("r {:.0} mm", o.radius * 1000.0),
+        Some(None) => "no obstacle".to_owned(),
+        None => report.map_or_else(String::new, |r| r.name.clone()),
+    }
 }
 
 /// Figure (a): a panel per constraint.
 fn draw_constraints<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     reports: &[ConstraintReport],
+    scenes: &[Constraint],
     details: &[ConstraintDetail],
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
@@ -232,7 +244,7 @@ fn draw_constraints<DB: DrawingBackend>(
         .map_err(err)?;
     title
         .draw(&Text::new(
-            "wide blue line: the human path for this obstacle;  orange dashes and dots: the robot's best \
+            "wide blue line: the human path for this scene;  orange dashes and dots: the robot's best \
              trial as its camera saw it;  red: obstacle;  green square: start;  purple triangle: end",
             (12, 38),
             font(14.0),
@@ -244,20 +256,25 @@ fn draw_constraints<DB: DrawingBackend>(
     let cols = columns(details.len());
     let rows = details.len().div_ceil(cols);
     let panels = grid.split_evenly((rows, cols));
-    let (ur, vr) = bounds(details);
     for (i, (detail, area)) in details.iter().zip(&panels).enumerate() {
         let report = reports.get(i);
         let caption = match report {
             Some(r) => format!(
                 "{}. {}: reward {:.3}, {} trials{}",
                 i + 1,
-                short_name(&r.name),
+                short_name(scenes, i, report),
                 r.reward,
                 r.trials,
-                if r.solved { "" } else { " (unsolved)" }
+                match (r.solved, r.truth.map(|t| t.solved)) {
+                    (false, _) => " (unsolved)",
+                    (true, Some(false)) => " (truth: unsolved)",
+                    _ => "",
+                }
             ),
             None => format!("{}.", i + 1),
         };
+        // Each panel on its own scene: the starts and ends differ.
+        let (ur, vr) = bounds(std::slice::from_ref(detail));
         let (pw, ph) = (f64::from(PANEL.0 - 60), f64::from(PANEL.1 - 70));
         let (ur, vr) = equal_aspect(ur, vr, pw, ph);
         let mut chart = ChartBuilder::on(area)
@@ -353,15 +370,19 @@ fn draw_one<DB: DrawingBackend>(
 fn draw_overlay<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     reports: &[ConstraintReport],
+    scenes: &[Constraint],
     details: &[ConstraintDetail],
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
-    let (w, h) = root.dim_in_pixel();
+    // The legend beside the plot, not over it: the scenes fill the image.
+    let (plot, legend) =
+        root.split_horizontally(root.dim_in_pixel().0.saturating_sub(OVERLAY_LEGEND));
+    let (w, h) = plot.dim_in_pixel();
     let (ur, vr) = bounds(details);
     let (ur, vr) = equal_aspect(ur, vr, f64::from(w) - 110.0, f64::from(h) - 120.0);
-    let mut chart = ChartBuilder::on(root)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(
-            "Human (solid) vs robot as its camera saw it (dashed), all constraints",
+            "Human (solid) vs robot as its camera saw it (dashed), all scenes",
             bold(20.0),
         )
         .margin(15)
@@ -383,44 +404,89 @@ fn draw_overlay<DB: DrawingBackend>(
     for (i, detail) in details.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         draw_one(&mut chart, detail, colour, colour, false)?;
-        let label = reports.get(i).map_or_else(
-            || format!("{}", i + 1),
-            |r| format!("{}. {}", i + 1, short_name(&r.name)),
-        );
-        chart
-            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-            .map_err(err)?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
-            });
     }
-    if let Some(d) = details.first() {
+    // Every scene's own start and end, in its colour, outlined in black so
+    // that they stand out on the paths.
+    for (i, d) in details.iter().enumerate() {
+        let colour = PALETTE[i % PALETTE.len()];
         let s = (d.task.start[0], d.task.start[1]);
         let e = (d.task.end[0], d.task.end[1]);
         chart
             .draw_series(std::iter::once(
-                EmptyElement::at(s) + Rectangle::new([(-7, -7), (7, 7)], START.filled()),
+                EmptyElement::at(s)
+                    + Rectangle::new([(-7, -7), (7, 7)], colour.filled())
+                    + Rectangle::new([(-7, -7), (7, 7)], BLACK.stroke_width(1)),
             ))
-            .map_err(err)?
-            .label("start")
-            .legend(|(x, y)| Rectangle::new([(x + 4, y - 6), (x + 16, y + 6)], START.filled()));
+            .map_err(err)?;
         chart
             .draw_series(std::iter::once(
-                EmptyElement::at(e) + TriangleMarker::new((0, 0), 9, END.filled()),
+                EmptyElement::at(e)
+                    + TriangleMarker::new((0, 0), 11, BLACK.filled())
+                    + TriangleMarker::new((0, 0), 8, colour.filled()),
             ))
-            .map_err(err)?
-            .label("end")
-            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 8, END.filled()));
+            .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font(font(13.0))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .draw()
-        .map_err(err)
+
+    let mut y = 60;
+    legend
+        .draw(&Text::new(
+            "scene: start -> end (m), radius",
+            (10, y - 30),
+            bold(14.0),
+        ))
+        .map_err(err)?;
+    for i in 0..details.len() {
+        let colour = PALETTE[i % PALETTE.len()];
+        let label = match scenes.get(i) {
+            Some(c) => format!("{}. {}", i + 1, super::report::scene_label(c)),
+            None => format!("{}. {}", i + 1, short_name(scenes, i, reports.get(i))),
+        };
+        legend
+            .draw(&PathElement::new(
+                vec![(10, y), (34, y)],
+                colour.stroke_width(3),
+            ))
+            .map_err(err)?;
+        legend
+            .draw(&Text::new(label, (42, y - 8), font(13.0)))
+            .map_err(err)?;
+        y += 24;
+    }
+    y += 12;
+    legend
+        .draw(
+            &(EmptyElement::at((22, y))
+                + Rectangle::new([(-7, -7), (7, 7)], GREY.filled())
+                + Rectangle::new([(-7, -7), (7, 7)], BLACK.stroke_width(1))),
+        )
+        .map_err(err)?;
+    legend
+        .draw(&Text::new(
+            "start (in the scene's colour)",
+            (42, y - 8),
+            font(13.0),
+        ))
+        .map_err(err)?;
+    y += 26;
+    legend
+        .draw(
+            &(EmptyElement::at((22, y))
+                + TriangleMarker::new((0, 0), 11, BLACK.filled())
+                + TriangleMarker::new((0, 0), 8, GREY.filled())),
+        )
+        .map_err(err)?;
+    legend
+        .draw(&Text::new("end", (42, y - 8), font(13.0)))
+        .map_err(err)?;
+    y += 26;
+    legend
+        .draw(&Text::new(
+            "circles: the obstacles",
+            (10, y - 8),
+            font(13.0),
+        ))
+        .map_err(err)?;
+    Ok(())
 }
 
 /// Colour of `t` in 0 (worst) ..= 1 (best): red to green.

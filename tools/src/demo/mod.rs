@@ -1,13 +1,17 @@
 //! `mimic demo`: the learning demo (Al-Zubi & Sommer 2007, §3). Starts a
 //! simulated daemon, trains the human model on SYNTHETIC obstacle-avoidance
 //! demonstrations filmed by the daemon's camera, lets the robot learn the
-//! movement online through the daemon over a series of obstacles (continual
-//! transfer), runs the paper's tree Q-learning offline on the first obstacle
-//! for its Q-tree, prints the results, writes the figures and the robot model,
-//! and shuts the daemon down.
+//! movement online through the daemon over a scene set drawn from the seed
+//! ([`draw_scene_set`]: start and end anywhere in the workspace, the obstacle
+//! on either side of the line, the scenes the evaluation measures; continual
+//! transfer), runs the paper's tree Q-learning offline on the first scene of
+//! the same set for its Q-tree, prints the results (the robot's own measures
+//! and the simulator's truth), writes the figures and the robot model, and
+//! shuts the daemon down.
 //!
 //! Everything is seeded and the daemon runs on the virtual clock, so a run
-//! with the same seed learns the same way; only wall times vary.
+//! with the same seed draws the same scenes and learns the same way; only
+//! wall times vary.
 
 mod daemon;
 mod figures;
@@ -22,12 +26,14 @@ use anyhow::{Context, anyhow};
 use mimic_daemon::client::Client;
 use mimic_daemon::config::DaemonConfig;
 use mimic_learner::model::HumanModel;
-use mimic_learner::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, Outcome, Progress, RunOptions};
-use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
+use mimic_learner::transfer::human::{
+    ImageFitOptions, spread_table_options, synthetic_image_model,
+};
 use mimic_learner::transfer::online::OnlineOptions;
-use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
-use mimic_learner::transfer::{OfflineRobot, OnlineRobot, TrajectorySpec};
+use mimic_learner::transfer::scenario::{Constraint, Scenario};
+use mimic_learner::transfer::scenes::{SceneSetOptions, draw_scene_set};
+use mimic_learner::transfer::{OfflineRobot, OnlineRobot, RewardConfig, TrajectorySpec};
 use mimic_sim::Camera;
 
 use crate::cli::DemoArgs;
@@ -59,6 +65,12 @@ pub struct Online {
     pub config: DaemonConfig,
     /// The human model.
     pub human: Human,
+    /// The scenes learned, in order (drawn from the seed).
+    pub scenes: Vec<Constraint>,
+    /// How they were drawn.
+    pub scene_options: SceneSetOptions,
+    /// The scenario's reward and success tests.
+    pub reward: RewardConfig,
     /// What the robot learned.
     pub outcome: Outcome,
     /// Wall time of the transfer (calibration included).
@@ -125,7 +137,9 @@ pub fn run(prefix: Option<&str>, args: &DemoArgs) -> anyhow::Result<Exit> {
     let paper = paper_offline(&online, args.seed)?;
     let files = figures::write_all(&args.out, &online, &paper)?;
     let wall = wall.elapsed();
-    let solved = online.outcome.report.constraints.iter().all(|c| c.solved);
+    // Worked only when every scene is solved, by the robot's own test and,
+    // where the robot knows it (the simulator does), by the truth.
+    let solved = report::unsolved(&online).is_empty();
     if args.json {
         let daemon = report::DaemonInfo {
             prefix: &prefix,
@@ -164,7 +178,8 @@ fn learn_online(
     let camera = Camera::new(&config.camera)
         .map_err(|e| anyhow!("the daemon's camera configuration: {e}"))?;
     let plane_z = config.sim.plane.z() + config.scene.marker.offset;
-    let table = TableObstacleOptions::default();
+    // Start and end spread over the workspace, like the scenes.
+    let table = spread_table_options();
     let started = Instant::now();
     let model = synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
         .map_err(|e| anyhow!("training the human model: {e}"))?;
@@ -181,12 +196,18 @@ fn learn_online(
         report::human_line(out, &human, &config)?;
     }
 
-    let constraints = obstacle_series(usize::from(args.constraints));
-    let count = constraints.len();
-    let scenario = Scenario::with_model(human.model.clone(), constraints);
     let workspace = config.scene.workspace;
+    let scene_options = SceneSetOptions {
+        constraints: usize::from(args.constraints),
+        ..SceneSetOptions::default()
+    };
+    let scenes = draw_scene_set(args.seed, &workspace, &scene_options)
+        .map_err(|e| anyhow!("drawing the demo's scenes: {e}"))?;
+    let count = scenes.len();
+    let scenario = Scenario::with_model(human.model.clone(), scenes.clone());
+    let reward = scenario.reward;
     if !args.json {
-        report::scenario_line(out, count, args.seed)?;
+        report::scenario_line(out, &scenes, &scene_options, args.seed)?;
     }
     let mut robot = OnlineRobot::connect(prefix, None, OnlineOptions::default())
         .map_err(|e| anyhow!("connecting the learner to the demo daemon: {e}"))?;
@@ -207,9 +228,27 @@ fn learn_online(
         Progress::Begin { index, name, of } => {
             progress_line(&format!("[{}/{of}] {name}: learning ...", index + 1));
         }
-        Progress::Done { index, report } => {
+        Progress::Recalibrated {
+            index,
+            recalibration: r,
+        } => {
             progress_line(&format!(
-                "[{}/{count}] {}: {} in {} trials, reward {:.3}, Hausdorff {:.1} px  [{:.1} s]",
+                "[{}/{count}] the map no longer fitted ({:.1} px off after {} trials): \
+                 recalibrated, corners moved {:.1} px",
+                index + 1,
+                r.residual_px,
+                r.after_trials,
+                r.corners_moved_px
+            ));
+        }
+        Progress::Done { index, report } => {
+            let truth = match &report.truth {
+                Some(t) if t.solved => ", truth: solved",
+                Some(_) => ", truth: NOT solved",
+                None => "",
+            };
+            progress_line(&format!(
+                "[{}/{count}] {}: {} in {} trials, reward {:.3}, Hausdorff {:.1} px{truth}  [{:.1} s]",
                 index + 1,
                 report.name,
                 if report.solved {
@@ -240,21 +279,25 @@ fn learn_online(
     Ok(Online {
         config,
         human,
+        scenes,
+        scene_options,
+        reward,
         outcome,
         wall,
     })
 }
 
 /// The paper's tree Q-learning, offline (in-process simulator with the
-/// daemon's sim, scene and camera), on the first constraint only.
+/// daemon's sim, scene and camera), on the first scene of the online run's
+/// set only.
 fn paper_offline(online: &Online, seed: u64) -> anyhow::Result<PaperRun> {
     let config = &online.config;
     let workspace = config.scene.workspace;
-    // The online run's first constraint (a series' first depends on its length).
-    let first = obstacle_series(online.outcome.report.constraints.len())
-        .into_iter()
-        .next()
-        .ok_or_else(|| anyhow!("the obstacle series is empty"))?;
+    let first = online
+        .scenes
+        .first()
+        .cloned()
+        .ok_or_else(|| anyhow!("the scene set is empty"))?;
     progress_line(&format!(
         "paper learner (tree Q-learning), offline, on {} ...",
         first.name

@@ -3,10 +3,86 @@
 use std::time::Duration;
 
 use mimic_daemon::config::DaemonConfig;
+use mimic_learner::transfer::scenario::Constraint;
+use mimic_learner::transfer::scenes::SceneSetOptions;
 use serde_json::{Value, json};
 
 use super::{Files, Human, Online, PaperRun};
 use crate::output::Out;
+
+/// A scene the demo did not solve, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unsolved {
+    /// Its index in the scene set.
+    pub index: usize,
+    /// Why, in words.
+    pub why: String,
+}
+
+/// `v <= limit` (false when either is NaN, as in the truth test).
+fn at_most(v: f64, limit: f64) -> bool {
+    v <= limit
+}
+
+/// The scenes not solved: by the robot's own success test, or (where the
+/// robot knows it, as the simulator does) by the truth of the best trial.
+/// Empty when the demo worked.
+pub fn unsolved(online: &Online) -> Vec<Unsolved> {
+    let tol = &online.reward;
+    online
+        .outcome
+        .report
+        .constraints
+        .iter()
+        .enumerate()
+        .filter_map(|(index, c)| {
+            let mut why = Vec::new();
+            if !c.solved {
+                why.push(format!(
+                    "not solved by the robot's test (best reward {:.3}, Hausdorff {:.1} px)",
+                    c.reward, c.hausdorff_px
+                ));
+            }
+            if let Some(t) = c.truth.filter(|t| !t.solved) {
+                let mut failed = Vec::new();
+                for (what, e) in [("start", t.start_error_m), ("end", t.end_error_m)] {
+                    if !at_most(e, tol.truth_endpoint_tolerance_m) {
+                        failed.push(format!(
+                            "{what} {:.1} mm off (tolerance {:.0} mm)",
+                            1000.0 * e,
+                            1000.0 * tol.truth_endpoint_tolerance_m
+                        ));
+                    }
+                }
+                if let Some(m) = t.clearance_m.filter(|m| !at_most(0.0, *m)) {
+                    failed.push(format!(
+                        "the tool hit the obstacle ({:.1} mm deep, approach move included)",
+                        -1000.0 * m
+                    ));
+                }
+                if !at_most(t.hausdorff_px, tol.hausdorff_tolerance_px) {
+                    failed.push(format!(
+                        "shape {:.1} px from the human path (tolerance {:.0} px)",
+                        t.hausdorff_px, tol.hausdorff_tolerance_px
+                    ));
+                }
+                if failed.is_empty() {
+                    failed.push("the truth test failed".to_owned());
+                }
+                let lead = if c.solved {
+                    "solved by the robot's test, NOT by the truth: "
+                } else {
+                    "nor by the truth: "
+                };
+                why.push(format!("{lead}{}", failed.join("; ")));
+            }
+            (!why.is_empty()).then(|| Unsolved {
+                index,
+                why: why.join("; "),
+            })
+        })
+        .collect()
+}
 
 /// The title.
 pub fn header(out: &mut Out) -> std::io::Result<()> {
@@ -43,14 +119,58 @@ pub fn human_line(out: &mut Out, human: &Human, config: &DaemonConfig) -> std::i
     out.flush()
 }
 
-/// The scenario.
-pub fn scenario_line(out: &mut Out, count: usize, seed: u64) -> std::io::Result<()> {
+/// The scenario: the scene set and how it was drawn.
+pub fn scenario_line(
+    out: &mut Out,
+    scenes: &[Constraint],
+    o: &SceneSetOptions,
+    seed: u64,
+) -> std::io::Result<()> {
     out.line(&format!(
-        "  scenario     {count} obstacle sizes and positions, learned online in order \
-         (default learner, seed {seed})"
+        "  scenes       {} drawn from seed {seed} (the scenes the evaluation measures): start and \
+         end anywhere",
+        scenes.len()
     ))?;
+    out.line(&format!(
+        "               in the workspace, at least {:.2} m apart, an obstacle of radius {:.0}-{:.0} mm \
+         across the",
+        o.min_length_m,
+        o.radius_m[0] * 1000.0,
+        o.radius_m[1] * 1000.0
+    ))?;
+    out.line(
+        "               line on either side; learned online in order (default learner), each \
+         scene",
+    )?;
+    out.line("               starting from what the robot learned on the ones before")?;
     out.line("")?;
     out.flush()
+}
+
+/// A scene in a few characters: start and end (metres) and the obstacle's
+/// radius.
+pub fn scene_label(c: &Constraint) -> String {
+    let r = c.obstacle.map_or_else(
+        || "no obstacle".to_owned(),
+        |o| format!("r {:.0} mm", o.radius * 1000.0),
+    );
+    format!(
+        "({:.2}, {:.2}) -> ({:.2}, {:.2})  {r}",
+        c.start[0], c.start[1], c.end[0], c.end[1]
+    )
+}
+
+/// Which start a search used, with the remembered scenes named by their
+/// row (`neighbour #2`) rather than by their long names.
+fn start_label(used: &str, names: &[&str]) -> String {
+    for prefix in ["neighbour ", "step from "] {
+        if let Some(name) = used.strip_prefix(prefix)
+            && let Some(i) = names.iter().position(|n| *n == name)
+        {
+            return format!("{prefix}#{}", i + 1);
+        }
+    }
+    used.to_owned()
 }
 
 /// `text` in lines of at most `width` characters (longer words alone).
@@ -90,16 +210,34 @@ pub fn text(
     wall: Duration,
 ) -> std::io::Result<()> {
     let report = &online.outcome.report;
-    let width = report
+    let labels: Vec<String> = report
         .constraints
         .iter()
-        .map(|c| c.name.chars().count())
+        .enumerate()
+        .map(|(i, c)| {
+            online
+                .scenes
+                .get(i)
+                .map_or_else(|| c.name.clone(), scene_label)
+        })
+        .collect();
+    let width = labels
+        .iter()
+        .map(|l| l.chars().count())
         .max()
         .unwrap_or(10)
-        .max(10);
+        .max(24);
+    out.line("  the robot's view: through its camera and its four-corner map")?;
     out.line(&format!(
         "  {:>2}  {:<width$}  {:>6}  {:>7}  {:>9}  {:>11}  {:>12}  {:>6}",
-        "#", "constraint", "trials", "reward", "Hausdorff", "clearance", "clearance", "solved"
+        "#",
+        "scene: start -> end (m)",
+        "trials",
+        "reward",
+        "Hausdorff",
+        "clearance",
+        "clearance",
+        "solved"
     ))?;
     out.line(&format!(
         "  {:>2}  {:<width$}  {:>6}  {:>7}  {:>9}  {:>11}  {:>12}  {:>6}",
@@ -109,7 +247,7 @@ pub fn text(
         out.line(&format!(
             "  {:>2}  {:<width$}  {:>6}  {:>7.3}  {:>9.1}  {:>11}  {:>12}  {:>6}",
             i + 1,
-            c.name,
+            labels[i],
             c.trials,
             c.reward,
             c.hausdorff_px,
@@ -117,6 +255,48 @@ pub fn text(
             opt(c.clearance_px, 1),
             yes_no(c.solved)
         ))?;
+    }
+    let names: Vec<&str> = report.constraints.iter().map(|c| c.name.as_str()).collect();
+    let tol = &online.reward;
+    out.line("")?;
+    out.line(
+        "  where each search started, and the truth of its best trial (the simulator: the arm's \
+         true path;",
+    )?;
+    out.line(&format!(
+        "  solved = start and end within {:.0} mm, no contact of the tool with the obstacle, \
+         Hausdorff within {:.0} px)",
+        1000.0 * tol.truth_endpoint_tolerance_m,
+        tol.hausdorff_tolerance_px
+    ))?;
+    out.line(&format!(
+        "  {:>2}  {:<16}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>6}",
+        "#", "search started", "start", "end", "clearance", "Hausdorff", "Hausdorff", "solved"
+    ))?;
+    out.line(&format!(
+        "  {:>2}  {:<16}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>6}",
+        "", "from", "error mm", "error mm", "mm (3-D)", "mm", "px", "(truth)"
+    ))?;
+    for (i, c) in report.constraints.iter().enumerate() {
+        let start = start_label(&c.start.used, &names);
+        match &c.truth {
+            Some(t) => out.line(&format!(
+                "  {:>2}  {:<16}  {:>9.1}  {:>9.1}  {:>9}  {:>9}  {:>9.1}  {:>6}",
+                i + 1,
+                start,
+                1000.0 * t.start_error_m,
+                1000.0 * t.end_error_m,
+                opt(t.clearance_m.map(|m| 1000.0 * m), 1),
+                opt(t.hausdorff_m.map(|m| 1000.0 * m), 1),
+                t.hausdorff_px,
+                yes_no(t.solved)
+            ))?,
+            None => out.line(&format!(
+                "  {:>2}  {:<16}  (no truth: the robot cannot know it)",
+                i + 1,
+                start
+            ))?,
+        }
     }
     let s = &report.summary;
     let solved = report.constraints.iter().filter(|c| c.solved).count();
@@ -139,6 +319,35 @@ pub fn text(
         report.constraints.len(),
         100.0 * s.solved_fraction
     ))?;
+    let truths: Vec<bool> = report
+        .constraints
+        .iter()
+        .filter_map(|c| c.truth.map(|t| t.solved))
+        .collect();
+    match s.truth_solved_fraction {
+        Some(f) => out.line(&format!(
+            "    truth solved        {}/{} ({:.0} %, judged by the simulator on the arm's true path)",
+            truths.iter().filter(|&&b| b).count(),
+            truths.len(),
+            100.0 * f
+        ))?,
+        None => out.line("    truth solved        - (the robot cannot know the truth)")?,
+    }
+    let unsolved = unsolved(online);
+    if !unsolved.is_empty() {
+        out.line(&format!(
+            "    NOT SOLVED          {} of {} scenes:",
+            unsolved.len(),
+            report.constraints.len()
+        ))?;
+        for u in &unsolved {
+            out.line(&format!(
+                "                          #{} {}",
+                u.index + 1,
+                u.why
+            ))?;
+        }
+    }
     out.line(&format!(
         "    robot DCS           {} units (saved as robot-model.json)",
         s.robot_units
@@ -156,10 +365,15 @@ pub fn text(
     if let Some(c) = paper.outcome.report.constraints.first() {
         let tree = paper.outcome.details.first().map_or(0, |d| d.tree.len());
         out.line(&format!(
-            "    paper learner, offline, first constraint: {} trials ({}, reward {:.3}, \
+            "    paper learner, offline, first constraint: {} trials ({}{}, reward {:.3}, \
              Q-tree of {tree} states, {:.1} s)",
             c.trials,
             if c.solved { "solved" } else { "NOT solved" },
+            match c.truth {
+                Some(t) if t.solved => ", truth: solved",
+                Some(_) => ", truth: NOT solved",
+                None => "",
+            },
             c.reward,
             paper.wall.as_secs_f64()
         ))?;
@@ -171,6 +385,19 @@ pub fn text(
     }
     out.line(&format!("  {:<13}{stopped}", "daemon"))?;
     out.line(&format!("  {:<13}{:.1} s", "wall time", wall.as_secs_f64()))?;
+    let n = report.constraints.len();
+    if unsolved.is_empty() {
+        out.line(&format!(
+            "  {:<13}all {n} scenes solved, by the robot's test and by the truth",
+            "result"
+        ))?;
+    } else {
+        out.line(&format!(
+            "  {:<13}FAILED: {} of {n} scenes not solved (see NOT SOLVED above; exit code 1)",
+            "result",
+            unsolved.len()
+        ))?;
+    }
     out.flush()
 }
 
@@ -205,6 +432,21 @@ pub fn json(
             "train_s": online.human.train_time.as_secs_f64(),
             "camera": [online.config.camera.width, online.config.camera.height],
         },
+        "scenes": {
+            "seed": online.outcome.report.summary.seed,
+            "options": online.scene_options,
+            "constraints": online.scenes.iter().map(|c| json!({
+                "name": c.name,
+                "start": c.start,
+                "end": c.end,
+                "obstacle": c.obstacle.map(|o| json!({"center": o.center, "radius": o.radius})),
+            })).collect::<Vec<_>>(),
+        },
+        "unsolved": unsolved(online).iter().map(|u| json!({
+            "index": u.index,
+            "name": online.outcome.report.constraints.get(u.index).map(|c| c.name.clone()),
+            "why": u.why,
+        })).collect::<Vec<_>>(),
         "online_wall_s": online.wall.as_secs_f64(),
         "paper_offline": {
             "constraint": paper_report.map(|c| c.name.clone()),

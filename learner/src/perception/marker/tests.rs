@@ -3,7 +3,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 #[path = "../../../tests/support/synth.rs"]
-mod synth;
+pub(crate) mod synth;
 use synth::{BLUE, Canvas, GREEN, GREY};
 
 fn image(c: &Canvas) -> RgbImage<'_> {
