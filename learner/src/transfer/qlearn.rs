@@ -1,10 +1,156 @@
-//! The paper's learner as written (§3.2.3, Fig. 15; §3.3, Fig. 22; the ε-greedy
-//! choice of the Fig. 13 paragraph in §2.5): Q-learning over a tree of states
-//! with an online DCS for the Q-function, the QDCS (`--mode paper`). The tuned
-//! variant of it (moves only to improving states, adaptive step size, CMA-like
-//! covariance) is [`super::tree_es`], `--mode tree-es`.
+//! The paper's learner as written (§3.2.3, Fig. 15; §3.3, Fig. 22; the
+//! ε-greedy choice of the Fig. 13 paragraph in §2.5): Q-learning over a tree
+//! of states with an online DCS for the Q-function, the QDCS (`--mode
+//! paper`). The tuned variant (moves only to improving states, adaptive step
+//! size, CMA-like covariance) is [`super::tree_es`], `--mode tree-es`.
 //!
-//! DOCS-PLACEHOLDER
+//! # The algorithm
+//! Fig. 15:
+//!
+//! ```text
+//! Initialize the Q network with the initial state Θ0.
+//! Θ ← Θ0
+//! Repeat
+//!   choose an action ΔΘ, observe Θ' = Θ + ΔΘ and reward r
+//!   update online QDCS(C, Θ, ΔΘ) by adding:
+//!     α[r + γ max_ΔΘ' QDCS(C, Θ', ΔΘ') - QDCS(C, Θ, ΔΘ)]
+//!   Θ ← Θ'
+//!   Reset Θ to Θ0 with a probability ε
+//! Until Θ converges to a good solution
+//! ```
+//!
+//! with the text around it. Here:
+//!
+//! - **The tree.** "The Q learning has been modified from discrete to a
+//!   continuous version by representing the Q-table as a graph. The nodes
+//!   represent real valued states and the edges represent actions that
+//!   connect states to other states. The edges store the q-value for the
+//!   state action pair. [...] In order to avoid loops we constrain this graph
+//!   to be a tree." The root is `Θ0`, the start [`Learner::search`] is given:
+//!   the null trajectory, or the robot memory's guess. "Initialize the Q
+//!   network with the initial state Θ0" is read as: the tree starts as the one
+//!   node `Θ0`; the QDCS is not reset (it is kept across constraints, since
+//!   its input includes the constraint `C`).
+//! - **A step** from the current state `Θ`: "we select the next state by
+//!   doing n random actions and choosing the best one that has the maximum
+//!   reward". `n` ([`QLearnConfig::actions_per_step`]) actions `ΔΘ ~ N(0,
+//!   σ² I)` ("Actions are simply random small increments to the state
+//!   vector"), `σ` = [`QLearnConfig::step`] from the null trajectory and
+//!   [`QLearnConfig::warm_step`] from any other start; fixed, no step-size or
+//!   covariance adaptation. Each is one trial; each becomes a node, a child of
+//!   `Θ` ("whenever we reach a new state, we create a node in the graph"), and
+//!   its edge's Q-value is updated once by the rule with its observed reward.
+//!   So the tree holds one node per trial.
+//! - **The ancestors.** Then every edge from `Θ` back to the root is updated
+//!   by the same rule, the lowest first, so a new value climbs the whole path
+//!   in one sweep ("We also modified the algorithm to update the Q-value of
+//!   the current edge of the state and simultaneously all the Q-values of the
+//!   ancestor states in order to avoid too much resetting of the current
+//!   state").
+//! - **The move**, ε-greedy (§2.5: "The algorithm selects a random action
+//!   about 10% of the time and the action of maximum Q value the rest of the
+//!   time"): with probability [`QLearnConfig::random_action_probability`]
+//!   along a random one of the `n` new edges, otherwise along the new edge of
+//!   maximum Q; `Θ ← Θ'` whether or not the reward improved (Fig. 15 moves
+//!   unconditionally). The current state is always a leaf when a step begins,
+//!   so the new edges are all of its edges. A new edge's Q-value is led by its
+//!   observed reward (below), so the greedy move is the paper's "choosing the
+//!   best one that has the maximum reward" up to the QDCS's estimates.
+//! - **Resets.** With probability `ε` ([`QLearnConfig::reset_probability`])
+//!   per step, `Θ ← Θ0`: "The algorithm resets the current state to the start
+//!   state periodically in order to update the Q-values at the edges and also
+//!   to branch from existing states to new subtrees." Chosen: from the root
+//!   the walk follows the edges of maximum Q down the tree, without trials
+//!   (each state's reward is stored; a repeated trial would spend budget on a
+//!   state already known), to a state not yet stepped from, and the next step
+//!   branches there: a new subtree off an existing state. The edges the walk
+//!   went down are updated by that step's sweep over the ancestors, which
+//!   covers the whole path from the root ("to update the Q-values at the
+//!   edges"). The walk is greedy, not ε-greedy: the tree is mostly leaves
+//!   (`n - 1` unchosen children per step), so with a random edge at 10 % of
+//!   the nodes a walk would leave the best path about ten nodes below the
+//!   root, most likely into a leaf there: a restart near the null trajectory
+//!   (reasoned, not measured).
+//! - **Stop** ("Until Θ converges to a good solution"): at the first trial
+//!   that passes the success test — its node is the last node of the tree and
+//!   ends the path from the root, so the Fig. 22 plot ends at the solution —
+//!   or when the budget is used up (a normal end); a robot error is returned.
+//!
+//! # The Q-values
+//! - **`r`** is the eq. 10 reward of `Θ'` (`Score::reward`, 0 perfect,
+//!   negative otherwise): Fig. 15 observes `Θ'` "and reward `r`", and §3.3
+//!   says "the new trajectory is tried out and the reward function measures
+//!   the similarity to the human curve". The alternative, the improvement of
+//!   `Θ'`'s reward over `Θ`'s, was measured and is worse (see below).
+//! - **An edge the tree holds** has the Q-value last written to it: the
+//!   update computes `Q + α [r + γ max - Q]` with `Q` the edge's value, writes
+//!   it to the edge (the node's `q`, plotted in Fig. 22) and trains the QDCS
+//!   one online step ([`Dcs::train_one`]) towards it at `(C, Θ, ΔΘ)`. The
+//!   edge's own value is used rather than the network's output there because
+//!   the DCS's delta rule moves only a fraction of the way to a target per
+//!   step: its output at a just-updated edge still shows its older guess, and
+//!   would rank the `n` new edges by that instead of by what was observed.
+//! - **The QDCS** stands in wherever the tree holds no value: `Q` of a new
+//!   edge before its first update is `QDCS(C, Θ, ΔΘ)`, and `max_ΔΘ' Q(Θ',
+//!   ΔΘ')` at a leaf `Θ'` (no edges yet) is the largest QDCS value over the
+//!   `2 dim` probe actions `±σ e_k` (a step of the current size along each
+//!   coefficient). At a state with edges, the max is over its edges' values.
+//! - **Before the QDCS has two units, or with [`QLearnConfig::use_qdcs`]
+//!   false** (the ablation: Q-values live only on the tree's edges), the
+//!   tree's own value stands in for both: the value of staying at the state,
+//!   `u / (1 - γ)` with `u` its eq. 10 reward (the return of a state whose
+//!   small actions keep the reward about where it is; for a new edge, at its
+//!   parent). Zero, the usual table initialisation, would not do with
+//!   rewards that are all negative: every unexplored edge would look better
+//!   than every explored one and a reset would go back to the root's
+//!   children (reasoned, not measured).
+//! - **The QDCS's input** is `(C, Θ, ΔΘ)`, every component divided by 0.1 m
+//!   (all are metres: table positions and a radius, DCT coefficients), so
+//!   that a change of a coefficient weighs the same whether it is between
+//!   states or an action; with a step of millimetres the `n` actions from a
+//!   state fall within one unit's reach and the QDCS tells states apart. It
+//!   has at most [`QLearnConfig::max_q_units`] units and otherwise the
+//!   default [`DcsConfig`] (eq. 5's constant outputs over the winner and its
+//!   neighbours). It is built at the first update and kept across
+//!   constraints (the paper's QDCS takes `C`, so it generalises over them).
+//!
+//! # Measured
+//! The tuning run (ignored test
+//! `obstacle_tests::tuning_first_and_warm_trials`): constraint 1 of the
+//! built-in 10-constraint obstacle series from the null trajectory with the
+//! scenario's reward and success test and 3000 trials, then constraint 2
+//! from constraint 1's solution (a warm start near a solution) with the same
+//! learner, tuning seeds 1-99. Trials to the first solved trial, median / 90th
+//! percentile / maximum:
+//!
+//! | settings | first, null start | warm start | unsolved of 99 |
+//! |---|---|---|---|
+//! | defaults | 1050 / 1320 / 2697 | 17 / 126 / 448 | 0 |
+//! | `use_qdcs = false` (Q-values on the tree only) | 1171 / 1577 / 2018 | 16 / 70 / 141 | 0 |
+//! | `r` = improvement of the reward over `Θ` | 2002 / 3000 / 3000 | 17 / 60 / 274 | 18 |
+//! | `step = 0.01` | 759 / 1083 / 1943 | 22 / 86 / 268 | 0 |
+//! | `random_action_probability = 0` | 912 / 1035 / 1609 | 20 / 80 / 143 | 0 |
+//!
+//! The field docs of [`QLearnConfig`] give the rest. The paper: 300-1500
+//! trials for the first movement in simulation (370 at best on the real
+//! robot), 10-30 (mean 21.4) for later ones from the robot memory's guess.
+//! With the improvement as `r` the searches are slower and 18 of 99 do not
+//! solve: the paper's wording (the reward of `Θ'`) is also the faster.
+//!
+//! **The continual run is stricter.** `--mode paper`
+//! ([`super::continual::run`]) tightens the endpoint tolerance of the
+//! success test to `RewardConfig::endpoint_tolerance_m` (4 mm) through the
+//! robot's own map: 0.64 px at the first obstacle, against the tuning run's
+//! 3 px. A fixed step must be large enough to cross from the null trajectory
+//! and small enough to land within that, and trades one for the other. Measured
+//! (ignored test `paper_mode_continual_statistics`, seeds 1-99, first
+//! constraint only): with the defaults 80 of 99 searches solve within 3000
+//! trials, median 1830 including the 4 calibration moves; with `step =
+//! 0.01`, 9 of 40. Over the 10 constraints (seeds 1-20), the later ones,
+//! from the memory's guess, take a median of 50 trials (90th percentile
+//! 1201, mean 399) and 94 % of all constraints are solved. The step of
+//! 0.006 rather than the tuning run's faster 0.01 is that trade-off
+//! ([`super::tree_es`] adapts its step instead).
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -16,37 +162,68 @@ use super::robot::{RobotError, TrialRobot};
 use super::search::{Context, Evaluator, Learner, TreeNode, robot_error};
 
 /// Settings of the paper's tree Q-learning (`[qlearn]` in a scenario file).
+///
+/// "Measured" below: the tuning run of the [module docs](self) (constraint 1
+/// of the obstacle series from the null trajectory, then constraint 2 from
+/// its solution; tuning seeds 1-99, 3000 trials), the other settings at
+/// their defaults; trials as median / 90th percentile / maximum. The
+/// defaults give 1050 / 1320 / 2697 from the null trajectory and 17 / 126 /
+/// 448 from the warm start.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QLearnConfig {
     /// `n`, the random actions tried (one trial each) from the current state
-    /// per step. Default 5.
+    /// per step. Default 5 (measured: 4 gives 998 / 1277 / 2126, 6 gives
+    /// 1118 / 1309 / 2903, 8 gives 1327 / 1560 / 2021; 4 and 5 are within
+    /// the seeds' noise).
     pub actions_per_step: usize,
     /// Standard deviation of an action per DCT coefficient, metres, for a
     /// search from the null trajectory. Fixed: the paper's actions are "simply
-    /// random small increments to the state vector". Default 0.01.
+    /// random small increments to the state vector". Default 0.006 (measured:
+    /// 0.005 gives 1211 / 1468 / 2190, 0.008 gives 878 / 1198 / 1568, 0.01
+    /// gives 759 / 1083 / 1943; but under the stricter endpoint test of the
+    /// continual run, see the module docs, 0.01 solves the first constraint on
+    /// 9 of 40 seeds and 0.006 on 80 of 99: a fixed step has to be small
+    /// enough to land within 4 mm).
     pub step: f64,
     /// The same for a search from a warm start (a start that is not the null
     /// trajectory: the robot memory's guess, already near a solution), metres.
-    /// Default 0.003.
+    /// Default 0.003 (measured, warm start: 0.0015 gives 30 / 365 / 1551,
+    /// 0.003 gives 17 / 126 / 448, 0.005 gives 13 / 60 / 211; but in the
+    /// continual run over the 10 constraints, seeds 1-20, whose endpoint test
+    /// is stricter, the later constraints from the memory's guess take a
+    /// median of 27.5 trials with 0.002, 50 with 0.003 and 176.5 with 0.005).
     pub warm_step: f64,
     /// Probability that a move goes along a random one of the `n` new edges
-    /// instead of the one of maximum Q (the Fig. 13 paragraph: "selects a
-    /// random action about 10% of the time and the action of maximum Q value
-    /// the rest of the time"). Default 0.1.
+    /// instead of the one of maximum Q. Default 0.1, the paper's (the Fig. 13
+    /// paragraph: "selects a random action about 10% of the time and the
+    /// action of maximum Q value the rest of the time"); measured, 0 (always
+    /// the maximum) gives 912 / 1035 / 1609, faster: the random moves are
+    /// exploration the tree's branching already does.
     pub random_action_probability: f64,
     /// `ε` of Fig. 15, the probability per step of a reset of the current
-    /// state to the start state. Default 0.02.
+    /// state to the start state. Default 0.05 (measured: 0 gives 1043 / 1265
+    /// / 1593, 0.02 gives 1059 / 1445 / 3000 with one seed unsolved, 0.1
+    /// gives 1052 / 1273 / 2481: little effect, since the greedy walk from
+    /// the root mostly returns to the frontier of the best path).
     pub reset_probability: f64,
-    /// `α`, the learning rate of the Q update. Default 0.5.
+    /// `α`, the learning rate of the Q update, in (0, 1]. Default 0.8
+    /// (measured: 1 gives 1042 / 1296 / 2322, α 0.5 with γ 0.9 gives 1286 /
+    /// 1468 / 1732; a small α leaves more of the QDCS's first estimate in a
+    /// new edge's value, which ranks the `n` new edges by the network's noise
+    /// rather than their rewards).
     pub learning_rate: f64,
-    /// `γ`, the discount, below 1. Default 0.9.
+    /// `γ`, the discount, in [0, 0.999]. Default 0.8 (measured: 0.7 gives
+    /// 1084 / 1480 / 3000 with one seed unsolved, 0.9 gives 1103 / 1320 /
+    /// 1455).
     pub discount: f64,
-    /// Upper bound on the QDCS's units. Default 200 (the paper's, §2.5).
+    /// Upper bound on the QDCS's units. Default 200, the paper's (§2.5: "The
+    /// QDCS was set to an upper bound of 200 neurons").
     pub max_q_units: usize,
     /// Whether the Q-function is the QDCS (the paper's). `false` is the
     /// ablation in which Q-values live only on the tree's edges (see the
-    /// [module docs](self)). Default true.
+    /// [module docs](self)); measured, it gives 1171 / 1577 / 2018 from the
+    /// null trajectory and 16 / 70 / 141 from the warm start. Default true.
     pub use_qdcs: bool,
 }
 
@@ -54,12 +231,12 @@ impl Default for QLearnConfig {
     fn default() -> Self {
         Self {
             actions_per_step: 5,
-            step: 0.01,
+            step: 0.006,
             warm_step: 0.003,
             random_action_probability: 0.1,
-            reset_probability: 0.02,
-            learning_rate: 0.5,
-            discount: 0.9,
+            reset_probability: 0.05,
+            learning_rate: 0.8,
+            discount: 0.8,
             max_q_units: 200,
             use_qdcs: true,
         }
@@ -121,13 +298,13 @@ const MAX_DISCOUNT: f64 = 0.999;
 /// comparable (a change of a coefficient by 1 cm is as far whether it is a
 /// difference of states or an action). 0.1 m: a search's states span a few
 /// units, neighbouring constraints are a fraction of one apart, and the `n`
-/// actions from a state (0.01 m per coefficient) a fraction of one, so the
-/// QDCS generalises over nearby actions and tells states apart. Measured
-/// (10 tuning seeds, first constraint from the null trajectory): scaling the
-/// action by its own std-dev instead (each action ~1 unit per coefficient)
-/// makes the QDCS resolve the random actions instead of the states, and no
-/// search solved within 3000 trials; with the action scale 4x the std-dev the
-/// median was 1295 trials, at 10x (this scale) 983, at 30x 1021.
+/// actions from a state (millimetres per coefficient) a small fraction of
+/// one, so the QDCS generalises over nearby actions and tells states apart.
+/// Measured (tuning run, seeds 1-20): scaling the action part by the step
+/// instead (each action about one unit per coefficient) makes the QDCS
+/// resolve the random actions rather than the states and leaves 17 of 20
+/// first searches unsolved in 3000 trials; by 4x the step (0.024 m), median
+/// 1324.5 trials from the null trajectory; by 0.1 m, 1059.5.
 const INPUT_SCALE_M: f64 = 0.1;
 
 /// Which immediate reward `r` the update uses. Not a setting: the paper's is
