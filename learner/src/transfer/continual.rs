@@ -17,7 +17,7 @@ use crate::perception::FourCornerMap;
 
 use super::baselines::{CmaEs, RandomSearch};
 use super::engineered::{
-    EngineeredConfig, JacobianLearner, hint_proposal, map_image, map_proposal,
+    EngineeredConfig, JacobianLearner, hint_proposal, map_derivative, map_image, map_proposal,
 };
 use super::human::HumanError;
 use super::memory::{RobotModel, Solution};
@@ -554,15 +554,8 @@ pub fn local_reward(
 /// The smallest local scale of `map` at table point `p`, pixels per metre
 /// (the smallest singular value of its 2x2 derivative).
 fn smallest_scale(map: &FourCornerMap, p: [f64; 2]) -> Option<f64> {
-    let h = 1e-4;
-    let at = |dx: f64, dy: f64| map.to_image([p[0] + dx, p[1] + dy]);
-    let (xp, xm, yp, ym) = (at(h, 0.0)?, at(-h, 0.0)?, at(0.0, h)?, at(0.0, -h)?);
-    let j = nalgebra::Matrix2::new(
-        (xp[0] - xm[0]) / (2.0 * h),
-        (yp[0] - ym[0]) / (2.0 * h),
-        (xp[1] - xm[1]) / (2.0 * h),
-        (yp[1] - ym[1]) / (2.0 * h),
-    );
+    let d = map_derivative(map, p)?;
+    let j = nalgebra::Matrix2::new(d[0][0], d[0][1], d[1][0], d[1][1]);
     let s = j.singular_values();
     let min = s[0].min(s[1]);
     min.is_finite().then_some(min)
@@ -840,15 +833,18 @@ pub fn run<R: TrialRobot + ?Sized>(
                     index,
                     recalibration: &event,
                 });
-                spent += used + 4;
                 recalibration = Some(event);
                 if moved > threshold / 2.0 {
+                    // The camera moved: search again with the new map, this
+                    // search's trials and the 4 visits counted.
+                    spent += used + 4;
                     model.recalibrated(new);
                     continue;
                 }
                 // The corners are where they were: the map's own error, not
-                // a moved camera; keep this search's result.
-                spent -= used;
+                // a moved camera; keep this search's result (its trials are
+                // in it) and count the 4 visits.
+                spent += 4;
                 break (task, config, choice, warm_start, result);
             }
             break (task, config, choice, warm_start, result);

@@ -105,21 +105,28 @@ pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     out
 }
 
+/// The derivative of `map` at table point `p`, pixels per metre, by central
+/// differences: `d[r][c]` is `∂(u, v)[r] / ∂(x, y)[c]` (`None` where a nearby
+/// point does not map).
+pub fn map_derivative(map: &FourCornerMap, p: [f64; 2]) -> Option<[[f64; 2]; 2]> {
+    let h = 1e-4;
+    let at = |dx: f64, dy: f64| map.to_image([p[0] + dx, p[1] + dy]);
+    let (xp, xm, yp, ym) = (at(h, 0.0)?, at(-h, 0.0)?, at(0.0, h)?, at(0.0, -h)?);
+    Some([
+        [(xp[0] - xm[0]) / (2.0 * h), (yp[0] - ym[0]) / (2.0 * h)],
+        [(xp[1] - xm[1]) / (2.0 * h), (yp[1] - ym[1]) / (2.0 * h)],
+    ])
+}
+
 /// The image Jacobian the four-corner map predicts at `theta`.
 pub fn map_jacobian(spec: &TrajectorySpec, map: &FourCornerMap, theta: &[f64]) -> DMatrix<f64> {
     let (m, n) = (spec.coefficients, spec.waypoints);
     let basis = spec.basis();
     let points = spec.decode(theta);
     let mut j = DMatrix::zeros(2 * n, 2 * m);
-    let h = 1e-4;
     for (i, p) in points.iter().enumerate() {
-        let at = |dx: f64, dy: f64| map.to_image([p[0] + dx, p[1] + dy]);
-        let d = match (at(h, 0.0), at(-h, 0.0), at(0.0, h), at(0.0, -h)) {
-            (Some(xp), Some(xm), Some(yp), Some(ym)) => [
-                [(xp[0] - xm[0]) / (2.0 * h), (yp[0] - ym[0]) / (2.0 * h)],
-                [(xp[1] - xm[1]) / (2.0 * h), (yp[1] - ym[1]) / (2.0 * h)],
-            ],
-            _ => continue,
+        let Some(d) = map_derivative(map, *p) else {
+            continue;
         };
         for k in 0..m {
             let b = basis[i][k];

@@ -271,8 +271,10 @@ impl RobotModel {
     pub fn recalibrated(&mut self, map: FourCornerMap) {
         self.map = map;
         for s in &mut self.solutions {
+            // Emptied, not set to NaN: JSON has no NaN, and a saved model
+            // must load again.
             s.jacobian = None;
-            s.image.iter_mut().for_each(|p| *p = [f64::NAN; 2]);
+            s.image.clear();
         }
     }
 
@@ -451,6 +453,24 @@ mod tests {
                 assert!((p[0] - q[0]).hypot(p[1] - q[1]) < 1e-9, "{p:?} vs {q:?}");
             }
         }
+    }
+
+    /// Regression: a model recalibrated after a camera nudge must save and
+    /// load again (NaN image points would be written as JSON nulls).
+    #[test]
+    fn a_recalibrated_model_saves_and_loads_without_its_old_views() {
+        let dir = std::env::temp_dir().join(format!("mimic-robot-recal-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("robot.json");
+        let mut m = model("default");
+        m.remember(solution(0.6)).expect("remember");
+        let map = m.map;
+        m.recalibrated(map);
+        m.save(&path).expect("save");
+        let back = RobotModel::load(&path).expect("load");
+        assert!(back.solutions[0].jacobian.is_none() && back.solutions[0].image.is_empty());
+        assert!(RobotModel::hint_of(&back.solutions[0]).is_none());
+        assert_eq!(back.guess(&constraint(0.6)), m.guess(&constraint(0.6)));
     }
 
     #[test]

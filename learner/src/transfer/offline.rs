@@ -674,16 +674,7 @@ fn goal_time(path: &ReferencePath, u: f64) -> f64 {
     if u >= 0.5 * b && u <= spline - 0.5 * b {
         return u + 0.5 * b;
     }
-    let (mut lo, mut hi) = (0.0, total);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if path.spline_time(mid) < u {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    super::online::goal_time_at(path, u)
 }
 
 /// The cubic Hermite segment from `(p0, m0)` to `(p1, m1)` over `h` seconds,

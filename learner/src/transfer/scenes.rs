@@ -118,8 +118,8 @@ impl SceneSetOptions {
     }
 }
 
-/// The workspace shrunk by `margin` toward its centre (each corner moved
-/// `margin·√2` along its diagonal: exact for a rectangle, close otherwise).
+/// Whether `p` lies in the workspace at least `margin` from each of its
+/// edges.
 fn inside(workspace: &Workspace, p: [f64; 2], margin: f64) -> bool {
     if !workspace.contains(p[0], p[1]) {
         return false;
