@@ -75,6 +75,7 @@ fn trials(c: &mut Criterion) {
         end: human[19],
         human,
         obstacle: None,
+        keep_out: None,
     };
     let config = RewardConfig::default();
     c.bench_function("reward (eq. 10) of one observation", |b| {

@@ -188,6 +188,16 @@ pub struct EvalArgs {
     /// only), for the ablation.
     #[arg(long)]
     pub paper_no_qdcs: bool,
+    /// Grow the obstacle circle the robot must keep its path out of by this,
+    /// metres (`reward.obstacle_inflation_m`; the human path is still
+    /// generated for the obstacle itself).
+    #[arg(long, value_name = "M")]
+    pub obstacle_inflation: Option<f64>,
+    /// Also write every seed's full report (each constraint's trials, start,
+    /// truth) to this file, one JSON object per line: `{"mode", "seed",
+    /// "report"}`.
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub reports: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -524,8 +534,12 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
             )));
         }
     }
+    // To the start first, then the obstacle (where the arm is may be where
+    // the obstacle goes).
     robot
-        .set_obstacles(obstacle.as_slice())
+        .set_obstacles(&[])
+        .and_then(|()| robot.transit(a.start))
+        .and_then(|()| robot.set_obstacles(obstacle.as_slice()))
         .map_err(|e| anyhow!(e))
         .code(ROBOT)?;
     let outcome = robot
@@ -547,7 +561,11 @@ pub fn feed(a: &FeedArgs) -> Result<()> {
         human: image.iter().map(|p| p.unwrap_or([f64::NAN; 2])).collect(),
         start: to_image(a.start),
         end: to_image(a.end),
-        obstacle: obstacle.and_then(|o| continual::obstacle_circle(&map, o.center, o.radius)),
+        obstacle: obstacle.and_then(|o| {
+            let k = continual::keep_out(&map, o, model.reward.obstacle_inflation_m);
+            continual::obstacle_circle(&map, k.center_m, k.radius_m)
+        }),
+        keep_out: obstacle.map(|o| continual::keep_out(&map, o, model.reward.obstacle_inflation_m)),
     };
     let score = reward::score(&task, &image, &model.reward);
     let table: Vec<[f64; 2]> = image
@@ -778,11 +796,16 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         if a.paper_no_qdcs {
             scenario.qlearn.use_qdcs = false;
         }
+        if let Some(m) = a.obstacle_inflation {
+            scenario.reward.obstacle_inflation_m = m;
+        }
         scenario.qlearn.validate()?;
+        scenario.reward.validate()?;
         Ok(scenario)
     };
     let seeds: Vec<u64> = (a.seeds.first..a.seeds.end).collect();
     let mut all = Vec::new();
+    let mut report_lines = String::new();
     for &mode in &a.modes {
         let started = Instant::now();
         let next = std::sync::atomic::AtomicUsize::new(0);
@@ -862,6 +885,14 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .map_err(|e| anyhow!("{e}"))
             .code(MODEL)?;
         let seconds = started.elapsed().as_secs_f64();
+        if let Some(path) = &a.reports {
+            for (seed, report) in seeds.iter().zip(&reports) {
+                let line = serde_json::json!({"mode": mode.name(), "seed": seed, "report": report});
+                report_lines.push_str(&line.to_string());
+                report_lines.push('\n');
+            }
+            write_atomic(path, &report_lines)?;
+        }
         let pick = |f: &dyn Fn(&Report) -> Option<f64>| {
             Spread::of(&reports.iter().filter_map(f).collect::<Vec<_>>())
         };

@@ -22,8 +22,8 @@ use super::engineered::{
 use super::human::HumanError;
 use super::memory::{RobotModel, Solution};
 use super::qlearn::TreeQLearner;
-use super::reward::{self, ImageCircle, ImageTask, RewardConfig};
-use super::robot::{RobotError, TrialRobot};
+use super::reward::{self, ImageCircle, ImageTask, RewardConfig, TableKeepOut};
+use super::robot::{RobotError, TableObstacle, TrialRobot};
 use super::scenario::{Constraint, Scenario, ScenarioError};
 use super::search::{self, Context, Evaluator, Hint, Learner, TreeNode, Trial};
 use super::tree_es::TreeEsLearner;
@@ -170,6 +170,15 @@ impl Learner for AnyLearner {
 pub struct ConstraintReport {
     /// The constraint's name.
     pub name: String,
+    /// The constraint's start, end and obstacle (table metres), as placed.
+    #[serde(default)]
+    pub start_m: [f64; 2],
+    /// See `start_m`.
+    #[serde(default)]
+    pub end_m: [f64; 2],
+    /// See `start_m`.
+    #[serde(default)]
+    pub obstacle: Option<TableObstacle>,
     /// Trials used (to the first solved one; all used when unsolved), the
     /// calibration moves included for the first constraint.
     pub trials: usize,
@@ -195,6 +204,12 @@ pub struct ConstraintReport {
     pub end_error_px: f64,
     /// Clearance from the obstacle circle in the image, pixels (`null` without one).
     pub clearance_px: Option<f64>,
+    /// The human path's own clearance from the same region, pixels (`null`
+    /// without an obstacle): below 0, the human model's path for this
+    /// constraint enters the region it was asked to go round, and imitating
+    /// it closely and keeping clear pull apart.
+    #[serde(default)]
+    pub human_clearance_px: Option<f64>,
     /// Where the search started and why ([`StartChoice`]).
     pub start: StartChoice,
     /// The truth of the best trial, from the simulator (`null` where the
@@ -259,6 +274,10 @@ pub struct TruthReport {
     /// Smallest 3-D distance between the tool and the obstacle over the
     /// executed motion, metres (negative: contact); `null` without one.
     pub clearance_m: Option<f64>,
+    /// The same over the learnt trajectory only, the approach to its start
+    /// left out (`null` without an obstacle).
+    #[serde(default)]
+    pub path_clearance_m: Option<f64>,
     /// Hausdorff distance between the flange's true path and the human path
     /// placed on the table by the true camera, metres (`null` when the human
     /// path cannot be placed).
@@ -410,6 +429,16 @@ pub fn obstacle_circle(map: &FourCornerMap, center: [f64; 2], radius: f64) -> Op
     })
 }
 
+/// The region the marker must keep out of for `obstacle`: the obstacle
+/// grown by `inflation_m` (the tool), placed by `map`.
+pub fn keep_out(map: &FourCornerMap, obstacle: TableObstacle, inflation_m: f64) -> TableKeepOut {
+    TableKeepOut {
+        map: *map,
+        center_m: obstacle.center,
+        radius_m: obstacle.radius + inflation_m,
+    }
+}
+
 /// The task in image space for `constraint`.
 pub fn image_task(
     scenario: &Scenario,
@@ -429,26 +458,54 @@ pub fn image_task(
     let end = map
         .to_image(constraint.end)
         .ok_or_else(|| unmappable("end"))?;
-    let obstacle = match constraint.obstacle {
-        Some(o) => {
-            Some(obstacle_circle(map, o.center, o.radius).ok_or_else(|| unmappable("obstacle"))?)
-        }
-        None => None,
+    let circle = |o: TableObstacle, grow: f64| {
+        let k = keep_out(map, o, grow);
+        obstacle_circle(map, k.center_m, k.radius_m)
+            .map(|c| (c, k))
+            .ok_or_else(|| unmappable("obstacle"))
     };
-    let mut task = scenario.sources[constraint.source]
-        .task(constraint.demo, start, end, obstacle, map, waypoints)
-        .map_err(|source| TransferError::Human {
-            constraint: constraint.name.clone(),
-            source,
-        })?;
-    // The person went round the obstacle itself; the robot keeps its tool
-    // clear of it, so the circle it must not enter is grown by the tool.
-    if let Some(o) = constraint.obstacle {
-        let grown = o.radius + scenario.reward.obstacle_inflation_m;
-        task.obstacle =
-            Some(obstacle_circle(map, o.center, grown).ok_or_else(|| unmappable("obstacle"))?);
+    let human = |obstacle: Option<ImageCircle>| {
+        scenario.sources[constraint.source]
+            .task(constraint.demo, start, end, obstacle, map, waypoints)
+            .map_err(|source| TransferError::Human {
+                constraint: constraint.name.clone(),
+                source,
+            })
+    };
+    let Some(o) = constraint.obstacle else {
+        return human(None);
+    };
+    // The robot's marker is on the flange with the tool round it, so the
+    // region its path must keep out of is the obstacle grown by the tool
+    // (its configuration-space obstacle), tested exactly in the table. The
+    // person is asked to go round the obstacle itself (a hand keeps its own
+    // room); where the human model's path would bring the tool into the
+    // obstacle, it is asked again for the obstacle grown by half the tool,
+    // then by the whole tool, and the first path that keeps the tool clear
+    // is taken (else the one that comes nearest to it).
+    let grow = scenario.reward.obstacle_inflation_m;
+    let (region, k) = circle(o, grow)?;
+    let asked = |step: f64| -> Result<(f64, ImageTask), TransferError> {
+        let mut task = human(Some(circle(o, step * grow)?.0))?;
+        task.obstacle = Some(region);
+        task.keep_out = Some(k);
+        let seen: Vec<Option<[f64; 2]>> = task.human.iter().map(|&p| Some(p)).collect();
+        Ok((
+            reward::score(&task, &seen, &scenario.reward).clearance_px,
+            task,
+        ))
+    };
+    let mut best = asked(0.0)?;
+    for step in [0.5, 1.0] {
+        if best.0 >= 0.0 || grow == 0.0 {
+            break;
+        }
+        let next = asked(step)?;
+        if next.0 > best.0 {
+            best = next;
+        }
     }
-    Ok(task)
+    Ok(best.1)
 }
 
 /// The report of one constraint from its best trial.
@@ -485,6 +542,9 @@ fn constraint_report(
     let s = &best.score;
     ConstraintReport {
         name: constraint.name.clone(),
+        start_m: constraint.start,
+        end_m: constraint.end,
+        obstacle: constraint.obstacle,
         trials,
         reward: s.reward,
         hausdorff_px: s.hausdorff_px,
@@ -501,6 +561,7 @@ fn constraint_report(
         start,
         truth,
         recalibration: None,
+        human_clearance_px: None,
     }
 }
 
@@ -721,6 +782,7 @@ fn truth_report<R: TrialRobot + ?Sized>(
         start_error_m,
         end_error_m,
         clearance_m,
+        path_clearance_m: truth.path_clearance_m,
         hausdorff_m: human_m.map(|h| reward::hausdorff(&truth.path_m, &h)),
         hausdorff_px,
         solved,
@@ -774,6 +836,11 @@ pub fn run<R: TrialRobot + ?Sized>(
             name: &constraint.name,
             of: scenario.constraints.len(),
         });
+        // The arm goes to the new start before the new obstacle is placed:
+        // where the last constraint left it may be where this one's
+        // obstacle stands.
+        robot.set_obstacles(&[])?;
+        robot.transit(constraint.start)?;
         robot.set_obstacles(constraint.obstacle.as_slice())?;
         let c = constraint.vector();
         let mut spent = 0_usize;
@@ -863,6 +930,10 @@ pub fn run<R: TrialRobot + ?Sized>(
             truth,
         );
         report.recalibration = recalibration;
+        report.human_clearance_px = task.obstacle.map(|_| {
+            let human: Vec<Option<[f64; 2]>> = task.human.iter().map(|&p| Some(p)).collect();
+            reward::score(&task, &human, &config).clearance_px
+        });
         if result.solved {
             let jacobian = match &learner {
                 AnyLearner::Default(l) => l.last_jacobian(),
@@ -1036,6 +1107,46 @@ mod tests {
             .collect();
         assert_eq!(warm, [false, true, true, true]);
         assert_eq!(out.model.units(), 4);
+    }
+
+    /// Seeded scenes with spread endpoints (tuning seeds): the default
+    /// learner passes the truth test on each constraint: the simulator's
+    /// tool never touches the obstacle in 3-D, the approach moves included.
+    #[test]
+    fn the_default_learner_keeps_the_tool_clear_of_obstacles_it_was_never_shown() {
+        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+        let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+        let table = TableObstacleOptions {
+            count: 300,
+            ..crate::transfer::human::spread_table_options()
+        };
+        let model = synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
+            .expect("m");
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        for seed in [3, 8] {
+            let constraints = crate::transfer::scenes::draw_scene_set(
+                seed,
+                &ws,
+                &crate::transfer::scenes::SceneSetOptions {
+                    constraints: 4,
+                    ..Default::default()
+                },
+            )
+            .expect("scenes");
+            let out = run_series(
+                &Scenario::with_model(model.clone(), constraints),
+                Mode::Default,
+                seed,
+            );
+            for c in &out.report.constraints {
+                let t = c.truth.expect("the simulator knows the truth");
+                assert!(t.clearance_m.expect("an obstacle") >= 0.0, "{c:?}");
+                assert!(t.solved, "{c:?}");
+                assert!(
+                    t.path_clearance_m.expect("an obstacle") >= t.clearance_m.expect("obstacle")
+                );
+            }
+        }
     }
 
     #[test]

@@ -186,14 +186,14 @@ fn gauss_newton_step(
         }
         rows.push((row(2 * i), target[0] - vi[0], w));
         rows.push((row(2 * i + 1), target[1] - vi[1], w));
-        if let Some(c) = task.obstacle {
+        if let (Some(c), Some(d)) = (task.obstacle, task.obstacle_distance_px(*vi)) {
             let (dx, dy) = (vi[0] - c.center[0], vi[1] - c.center[1]);
-            let d = dx.hypot(dy);
             let want = c.radius + config.obstacle_margin_px;
-            if d < want + 2.0 * config.obstacle_margin_px && d > 1e-9 {
+            let r = dx.hypot(dy);
+            if d < want + 2.0 * config.obstacle_margin_px && r > 1e-9 {
                 // Push outward along the radial direction when inside the
                 // margin: n · (v + J Δ) >= want.
-                let (nx, ny) = (dx / d, dy / d);
+                let (nx, ny) = (dx / r, dy / r);
                 let jr: Vec<f64> = (0..dim)
                     .map(|c| nx * j[(2 * i, c)] + ny * j[(2 * i + 1, c)])
                     .collect();
@@ -457,6 +457,7 @@ mod tests {
             end: human[human.len() - 1],
             human,
             obstacle: None,
+            keep_out: None,
         }
     }
 

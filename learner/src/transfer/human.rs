@@ -484,6 +484,7 @@ impl HumanSource {
             start: start_px,
             end: end_px,
             obstacle,
+            keep_out: None,
         })
     }
 }

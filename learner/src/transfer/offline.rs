@@ -70,7 +70,9 @@ use mimic_sim::{
     NUM_JOINTS, Scene, SceneConfig, ServoModel, ServoParams, SimConfig,
 };
 
-use super::robot::{RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, transit_via};
+use super::robot::{
+    RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, fence_refusal, transit_via,
+};
 use super::{Observation, TrajectorySpec};
 
 /// Reference samples checked for reach per way point segment.
@@ -549,10 +551,10 @@ impl OfflineRobot {
         }
         let points = self.spec.decode(&last.theta);
         let mut path = Box::<ReferencePath>::default();
-        let mut clearance: Option<f64> = None;
+        let mut approach_clearance: Option<f64> = None;
         let mut near = |flange: [f64; 3]| {
             if let Some(d) = self.scene.tool_clearance(flange) {
-                clearance = Some(clearance.map_or(d, |c| c.min(d)));
+                approach_clearance = Some(approach_clearance.map_or(d, |c| c.min(d)));
             }
         };
         // The approach, from rest where the arm was.
@@ -587,6 +589,12 @@ impl OfflineRobot {
         let (first, end) = (*moments.first()?, *moments.last()?);
         let mut at = vec![[f64::NAN; 3]; moments.len()];
         let mut dense = Vec::with_capacity(((end - first) / TRUTH_STEP_S) as usize + 2);
+        let mut path_clearance: Option<f64> = None;
+        let mut near = |flange: [f64; 3]| {
+            if let Some(d) = self.scene.tool_clearance(flange) {
+                path_clearance = Some(path_clearance.map_or(d, |c| c.min(d)));
+            }
+        };
         self.execute(
             &path,
             &last.start,
@@ -619,7 +627,11 @@ impl OfflineRobot {
             path_m,
             waypoints_m: at.iter().map(xy).collect(),
             waypoints_px,
-            clearance_m: clearance,
+            clearance_m: match (approach_clearance, path_clearance) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            },
+            path_clearance_m: path_clearance,
         })
     }
 }
@@ -716,6 +728,18 @@ impl TrialRobot for OfflineRobot {
         }
     }
 
+    fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError> {
+        let points = self.approach_points(self.flange(), xy);
+        let q = self.check_path(&points).map_err(|_| {
+            RobotError::Other(format!(
+                "the table point ({:.3}, {:.3}) m is out of the arm's reach",
+                xy[0], xy[1]
+            ))
+        })?;
+        self.q = q;
+        Ok(())
+    }
+
     fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
         if theta.len() != self.spec.dim() || !theta.iter().all(|v| v.is_finite()) {
             return Err(RobotError::Other(format!(
@@ -727,6 +751,9 @@ impl TrialRobot for OfflineRobot {
         self.begin_trial();
         let points = self.spec.decode(theta);
         let before = self.q;
+        if let Some(refused) = fence_refusal(&self.scene_config.workspace, &points) {
+            return Ok(refused);
+        }
         // The approach to the first way point, then the trajectory itself.
         let approach_points = self.approach_points(self.flange(), points[0]);
         let approach = match self.check_path(&approach_points) {

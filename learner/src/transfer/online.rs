@@ -88,7 +88,9 @@ use mimic_shm_types::{
 use mimic_sim::{Camera, CameraMode, Scene};
 
 use super::offline::OBSTACLE_HEIGHT_M;
-use super::robot::{RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, transit_via};
+use super::robot::{
+    RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, fence_refusal, transit_via,
+};
 use super::{Observation, TrajectorySpec};
 use crate::perception::{
     MarkerTracker, RgbImage, TrackerConfig, WindowConfig, WindowCounts, WindowTracker,
@@ -876,6 +878,41 @@ impl TrialRobot for OnlineRobot {
         }
     }
 
+    fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError> {
+        let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
+        let keep = self.config.scene.tool.radius + super::offline::APPROACH_KEEP_M;
+        let workspace = self.config.scene.workspace;
+        let mut via = from
+            .and_then(|f| {
+                transit_via(f, xy, &self.placed, keep, |p| {
+                    workspace.contains(p[0], p[1])
+                })
+            })
+            .unwrap_or_default();
+        via.push(xy);
+        let req = CommandRequest::plane_move(
+            self.client.next_request_id(),
+            self.options.approach_s,
+            &via,
+        )
+        .map_err(|r| {
+            RobotError::Other(format!(
+                "the arm cannot go to the table point {xy:?}: {}",
+                r.reason.describe()
+            ))
+        })?;
+        self.recording = false;
+        self.moments.clear();
+        self.load_path(&via);
+        match self.run_goal(&req, Watch::Rest)? {
+            Ran::Done(_) => Ok(()),
+            Ran::Refused { reason, .. } => Err(RobotError::Other(format!(
+                "the arm cannot go to the table point ({:.3}, {:.3}) m: {reason}",
+                xy[0], xy[1]
+            ))),
+        }
+    }
+
     fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
         if theta.len() != self.spec.dim() || !theta.iter().all(|v| v.is_finite()) {
             return Err(RobotError::Other(format!(
@@ -914,6 +951,9 @@ impl TrialRobot for OnlineRobot {
         );
         self.trials += 1;
         self.moments.clear();
+        if let Some(refused) = fence_refusal(&self.config.scene.workspace, &points) {
+            return Ok(refused);
+        }
         // A request the contract itself refuses (e.g. a way point 1 km away).
         let approach = match approach {
             Ok(req) => req,
@@ -985,11 +1025,17 @@ impl TrialRobot for OnlineRobot {
             .iter()
             .filter_map(|(_, p)| scene.tool_clearance(*p))
             .reduce(f64::min);
+        let path_clearance_m = flange
+            .iter()
+            .filter(|(c, _)| *c as f64 >= first.floor())
+            .filter_map(|(_, p)| scene.tool_clearance(*p))
+            .reduce(f64::min);
         Some(Truth {
             path_m,
             waypoints_m: at.iter().map(|p| [p[0], p[1]]).collect(),
             waypoints_px,
             clearance_m,
+            path_clearance_m,
         })
     }
 

@@ -672,6 +672,7 @@ mod tests {
             end: human[human.len() - 1],
             human,
             obstacle: None,
+            keep_out: None,
         }
     }
 

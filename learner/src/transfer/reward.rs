@@ -21,6 +21,7 @@
 //! 0 is perfect and larger is better. A way point the camera did not see costs
 //! [`RewardConfig::unseen_px`].
 
+use crate::perception::FourCornerMap;
 use serde::{Deserialize, Serialize};
 
 /// The obstacle as the learner sees it: a circle in the image (§3.2.2).
@@ -30,6 +31,51 @@ pub struct ImageCircle {
     pub center: [f64; 2],
     /// Radius, pixels.
     pub radius: f64,
+}
+
+/// The obstacle region in the table with the map that places it in the
+/// image: the exact test of where the marker must not go. The image circle
+/// is only its approximation: under the camera's perspective one pixel spans
+/// from about 1 to 6 mm of table, so a circle of the mean mapped radius
+/// misplaces the near and far rims of a big region by up to a centimetre
+/// (measured on tuning seeds 1-20; the tool then touches the obstacle
+/// although the image says clear).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableKeepOut {
+    /// The robot's four-corner map (image → table).
+    pub map: FourCornerMap,
+    /// Centre, table metres.
+    pub center_m: [f64; 2],
+    /// Radius, metres (the obstacle's, grown by the tool).
+    pub radius_m: f64,
+}
+
+impl TableKeepOut {
+    /// Clearance of the path through `seen` (image points, in order) from
+    /// the region, table metres (negative: inside), `None` when a point does
+    /// not map. The path's segments are straight in the table too (the map
+    /// is a homography), so the polyline test is exact in the map.
+    pub fn clearance_m(&self, seen: &[[f64; 2]]) -> Option<f64> {
+        let table: Option<Vec<[f64; 2]>> = seen.iter().map(|&p| self.map.to_table(p)).collect();
+        Some(point_polyline_distance(self.center_m, &table?) - self.radius_m)
+    }
+}
+
+impl ImageTask {
+    /// How far the image point `v` is from the obstacle's centre, pixels, as
+    /// the clearance test measures it: the circle's radius plus `v`'s
+    /// clearance from the region (exact through [`ImageTask::keep_out`] where
+    /// `v` maps, else from the circle). `None` without an obstacle.
+    pub fn obstacle_distance_px(&self, v: [f64; 2]) -> Option<f64> {
+        let c = self.obstacle?;
+        let circle = (v[0] - c.center[0]).hypot(v[1] - c.center[1]);
+        Some(match self.keep_out {
+            Some(k) if k.radius_m > 0.0 => k
+                .clearance_m(&[v])
+                .map_or(circle, |m| c.radius + m * c.radius / k.radius_m),
+            _ => circle,
+        })
+    }
 }
 
 /// One imitation task in image space: what the robot should look like doing.
@@ -43,6 +89,10 @@ pub struct ImageTask {
     pub end: [f64; 2],
     /// The obstacle circle, if any.
     pub obstacle: Option<ImageCircle>,
+    /// The same region in the table, for the exact clearance test (`None`:
+    /// the circle is used, e.g. for a task given in the image only).
+    #[serde(default)]
+    pub keep_out: Option<TableKeepOut>,
 }
 
 /// Which shape similarity the search optimises.
@@ -148,16 +198,18 @@ pub struct RewardConfig {
     /// of table, 3 px does not pass a 15 mm miss. Default 0.004 (below the
     /// truth test's 5 mm, leaving room for the map's own error).
     pub endpoint_tolerance_m: f64,
-    /// The obstacle circle the robot's path must not enter is the obstacle
-    /// grown by this, metres, mapped into the image: the tool's radius (the
-    /// simulator's default gripper is 0.03 m) and 5 mm, as one marks an
-    /// obstacle for a gripper rather than for a point. The human path is
-    /// still generated for the obstacle itself. Default 0: measured on
-    /// tuning seeds 1-10 (`transfer-eval --modes default`), growing it by
-    /// 0.025 or 0.035 m did not remove the tool's contacts with the obstacle
-    /// in 3-D (16 of 80 constraints either way, against 17 without) and
-    /// left 7-15 % of the constraints unsolved; the contacts come from the
-    /// dense path between the way points and are open work (EVALUATION.md).
+    /// The region the robot's marker must keep out of is the obstacle grown
+    /// by this, metres: the radius of the tool round the flange (the
+    /// simulator's default tool is 0.03 m; set your own tool's), its
+    /// configuration-space obstacle, tested exactly in the table through the
+    /// robot's map ([`TableKeepOut`]). The person is asked to go round the
+    /// obstacle itself, and again for it grown by half and by the whole of
+    /// this where the human model's path would bring the tool in. Default
+    /// 0.03. Measured on tuning seeds 1-99 (`transfer-eval --seeds 1..100
+    /// --modes default --obstacle-inflation M`): at 0, 60.6 % of the
+    /// constraints pass the truth test (the tool touches the obstacle in 311
+    /// of 792); at 0.03, 99.6 % (1 contact, 0.1 mm); at 0.035, 98.9 % (the
+    /// larger region leaves more paths of the human model inside it).
     pub obstacle_inflation_m: f64,
     /// The robot calibrates again when the median distance, over a
     /// constraint's trials, between where it saw the marker at rest at the
@@ -189,7 +241,7 @@ impl Default for RewardConfig {
             endpoint_tolerance_m: 0.004,
             truth_endpoint_tolerance_m: 0.005,
             recalibrate_above_px: 3.0,
-            obstacle_inflation_m: 0.0,
+            obstacle_inflation_m: 0.03,
             obstacle_margin_px: 2.0,
         }
     }
@@ -213,6 +265,8 @@ impl RewardConfig {
             ),
             ("obstacle_margin_px", self.obstacle_margin_px, -1.0),
             ("obstacle_weight", self.obstacle_weight, -1e-12),
+            ("obstacle_inflation_m", self.obstacle_inflation_m, -1e-12),
+            ("recalibrate_above_px", self.recalibrate_above_px, 0.0),
         ];
         for (name, value, above) in fields {
             if !(value.is_finite() && value > above && value <= 1e6) {
@@ -355,7 +409,16 @@ pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardCon
     let end_error_px = observed[n - 1].map_or(f64::INFINITY, |p| dist(p, task.end));
     let clearance_px = match task.obstacle {
         None => f64::INFINITY,
-        Some(c) => point_polyline_distance(c.center, &seen) - c.radius,
+        Some(c) => {
+            let circle = || point_polyline_distance(c.center, &seen) - c.radius;
+            match task.keep_out {
+                // Metres to pixels by the circle's own scale there.
+                Some(k) if k.radius_m > 0.0 => k
+                    .clearance_m(&seen)
+                    .map_or_else(circle, |m| m * c.radius / k.radius_m),
+                _ => circle(),
+            }
+        }
     };
     let t = config.endpoint_tolerance_px;
     let endpoint_cost = |e: f64| {
@@ -410,7 +473,56 @@ mod tests {
             end: human[human.len() - 1],
             human,
             obstacle: None,
+            keep_out: None,
         }
+    }
+
+    /// Under the camera's perspective a circle of the mean mapped radius is
+    /// wrong near a big region's rims; the table test is exact in the map.
+    #[test]
+    fn the_keep_out_region_is_tested_in_the_table_not_by_the_circle() {
+        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        let z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+        let px = |p: [f64; 2]| {
+            let uv = camera.project([p[0], p[1], z]).expect("in view");
+            [uv[0], uv[1]]
+        };
+        let map = FourCornerMap::new(ws.corners, ws.corners.map(px)).expect("map");
+        let (center, radius) = ([0.62, 0.0], 0.08);
+        let circle = crate::transfer::continual::obstacle_circle(&map, center, radius).expect("c");
+        let keep_out = TableKeepOut {
+            map,
+            center_m: center,
+            radius_m: radius,
+        };
+        // Probe round the rim, 2 mm outside and 2 mm inside in the table.
+        let mut circle_wrong = 0;
+        for k in 0..16 {
+            let a = std::f64::consts::TAU * k as f64 / 16.0;
+            for (dr, outside) in [(0.002, true), (-0.002, false)] {
+                let p = [
+                    center[0] + (radius + dr) * a.cos(),
+                    center[1] + (radius + dr) * a.sin(),
+                ];
+                let v = map.to_image(p).expect("maps");
+                let m = keep_out.clearance_m(&[v]).expect("maps back");
+                assert_eq!(m >= 0.0, outside, "angle {k}: {m}");
+                assert!((m - dr).abs() < 1e-6, "angle {k}: {m} vs {dr}");
+                let task = ImageTask {
+                    human: vec![v, v],
+                    start: v,
+                    end: v,
+                    obstacle: Some(circle),
+                    keep_out: Some(keep_out),
+                };
+                let d = task.obstacle_distance_px(v).expect("obstacle");
+                assert_eq!(d >= circle.radius, outside, "angle {k}");
+                let by_circle = dist(v, circle.center) >= circle.radius;
+                circle_wrong += usize::from(by_circle != outside);
+            }
+        }
+        assert!(circle_wrong > 0, "the circle alone was right everywhere");
     }
 
     #[test]
@@ -513,6 +625,7 @@ mod tests {
             end: human[19],
             human: human.clone(),
             obstacle: None,
+            keep_out: None,
         };
         let shape = RewardConfig::default();
         assert_eq!(shape.similarity, Similarity::Shape);

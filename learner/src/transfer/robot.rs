@@ -45,6 +45,37 @@ pub enum TrialOutcome {
     },
 }
 
+/// How far outside the workspace a trial's way point may lie, metres: a
+/// trial that goes further is refused before the arm moves (the robot's
+/// fence). The camera was calibrated on the workspace and the obstacles are
+/// placed in it; a random search that swings the arm half a metre beyond it
+/// (behind its own base, where the straight move back crosses the base) is
+/// not a trial a cell should run.
+pub const WORKSPACE_FENCE_M: f64 = 0.15;
+
+/// The first of `points` more than [`WORKSPACE_FENCE_M`] outside
+/// `workspace`, as a refusal.
+pub fn fence_refusal(
+    workspace: &mimic_sim::Workspace,
+    points: &[[f64; 2]],
+) -> Option<TrialOutcome> {
+    let c = &workspace.corners;
+    let outside = |p: &[f64; 2]| {
+        !workspace.contains(p[0], p[1])
+            && (0..4).all(|i| {
+                super::reward::point_segment_distance(*p, c[i], c[(i + 1) % 4]) > WORKSPACE_FENCE_M
+            })
+    };
+    let k = points.iter().position(outside)?;
+    Some(TrialOutcome::Refused {
+        reason: format!(
+            "way point {k} ({:.3}, {:.3}) m is more than {WORKSPACE_FENCE_M} m outside the workspace",
+            points[k][0], points[k][1]
+        ),
+        waypoint: Some(k),
+    })
+}
+
 /// An obstacle placed in the robot's world, table plane, metres.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TableObstacle {
@@ -76,6 +107,11 @@ pub struct Truth {
     /// the whole executed motion (approach included), metres; negative when
     /// they intersect (contact). `None` when the scene has no obstacle.
     pub clearance_m: Option<f64>,
+    /// The same over the trajectory only (from its first way point's moment
+    /// to its last), without the approach move to its start: with
+    /// [`Truth::clearance_m`], it says whether a contact came from the
+    /// learnt path or from getting there.
+    pub path_clearance_m: Option<f64>,
 }
 
 /// The way points of a transit move from `from` to `to` in the table plane
@@ -99,17 +135,21 @@ pub fn transit_via(
     keep_m: f64,
     prefer: impl Fn([f64; 2]) -> bool,
 ) -> Option<Vec<[f64; 2]>> {
-    let clear = |a: [f64; 2], b: [f64; 2]| {
-        obstacles
-            .iter()
-            .all(|o| super::reward::point_segment_distance(o.center, a, b) >= o.radius + keep_m)
+    // A segment is clear when it keeps `keep_m` beyond every rim, or, near
+    // an end that is itself closer (a start 4 cm from the rim with 4 cm to
+    // keep), comes no nearer than that end already is.
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let clear_of = |o: &TableObstacle, a: [f64; 2], b: [f64; 2]| {
+        let need = (o.radius + keep_m)
+            .min(dist(o.center, a))
+            .min(dist(o.center, b));
+        super::reward::point_segment_distance(o.center, a, b) >= need - 1e-9
     };
+    let clear = |a: [f64; 2], b: [f64; 2]| obstacles.iter().all(|o| clear_of(o, a, b));
     if clear(from, to) {
         return Some(Vec::new());
     }
-    let cut = obstacles
-        .iter()
-        .find(|o| super::reward::point_segment_distance(o.center, from, to) < o.radius + keep_m)?;
+    let cut = obstacles.iter().find(|o| !clear_of(o, from, to))?;
     let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
     let len = dx.hypot(dy);
     let n = if len > 1e-9 {
@@ -136,7 +176,33 @@ pub fn transit_via(
             return Some(vec![via]);
         }
     }
-    None
+    // Both ends close to the rim: round the obstacle along an arc of via
+    // points 15 % beyond the distance to keep, at most 30° apart (a chord
+    // then stays 13 % beyond it), the shorter way that clears, the preferred
+    // one when both do.
+    let angle = |p: [f64; 2]| (p[1] - cut.center[1]).atan2(p[0] - cut.center[0]);
+    let (a0, a1) = (angle(from), angle(to));
+    let ccw = (a1 - a0).rem_euclid(std::f64::consts::TAU);
+    let mut arcs: Vec<Vec<[f64; 2]>> = [ccw, ccw - std::f64::consts::TAU]
+        .iter()
+        .filter_map(|&sweep| {
+            let steps = (sweep.abs() / 30f64.to_radians()).ceil().max(1.0) as usize;
+            let r = 1.15 * need;
+            let arc: Vec<[f64; 2]> = (0..=steps)
+                .map(|k| {
+                    let a = a0 + sweep * k as f64 / steps as f64;
+                    [cut.center[0] + r * a.cos(), cut.center[1] + r * a.sin()]
+                })
+                .collect();
+            let mut hops = Vec::with_capacity(arc.len() + 2);
+            hops.push(from);
+            hops.extend_from_slice(&arc);
+            hops.push(to);
+            hops.windows(2).all(|w| clear(w[0], w[1])).then_some(arc)
+        })
+        .collect();
+    arcs.sort_by_key(|arc| !arc.iter().all(|&p| prefer(p)));
+    arcs.into_iter().next()
 }
 
 /// Why a robot cannot go on at all (a refused trajectory is not an error: it
@@ -171,6 +237,13 @@ pub trait TrialRobot {
     /// where the camera sees it (`None`: not seen). Counts as one trial. Used
     /// for the four-corner calibration.
     fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError>;
+
+    /// Moves the arm to rest at the table-plane point `xy` (metres), round
+    /// the obstacles placed now, without looking: a set-up move between
+    /// constraints (the arm goes to the next start before the next obstacle
+    /// is placed, as an operator clears the arm from where an obstacle
+    /// goes). Not a trial; nothing is learnt from it.
+    fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError>;
 
     /// Executes the trajectory `theta` (see [`TrajectorySpec`]) and reports
     /// what the camera saw at each way point. Counts as one trial.
@@ -207,6 +280,9 @@ impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
     }
     fn visit(&mut self, xy: [f64; 2]) -> Result<Option<[f64; 2]>, RobotError> {
         (**self).visit(xy)
+    }
+    fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError> {
+        (**self).transit(xy)
     }
     fn try_trajectory(&mut self, theta: &[f64]) -> Result<TrialOutcome, RobotError> {
         (**self).try_trajectory(theta)
@@ -258,5 +334,45 @@ mod tests {
         // A preference for the other side is honoured when it clears.
         let v = transit_via(a, b, &[off], 0.03, |p| p[0] > 0.6).expect("round");
         assert!(v[0][0] > 0.6, "{v:?}");
+    }
+
+    /// Both ends close to the rim on opposite sides: no single via point
+    /// clears, an arc does, and no hop comes nearer than its ends.
+    #[test]
+    fn a_transit_between_two_points_near_the_rim_follows_an_arc() {
+        let o = TableObstacle {
+            center: [0.6, 0.0],
+            radius: 0.04,
+        };
+        let keep = 0.04;
+        // 1 mm beyond r + keep = 0.08 on either side of the centre: the
+        // chords to any via point beside it cut inside 0.08.
+        let (a, b) = ([0.681, 0.0], [0.519, 0.0]);
+        let via = transit_via(a, b, &[o], keep, |_| true).expect("a way round");
+        assert!(via.len() >= 3, "{via:?}");
+        let mut hops = vec![a];
+        hops.extend_from_slice(&via);
+        hops.push(b);
+        for w in hops.windows(2) {
+            let d = crate::transfer::reward::point_segment_distance(o.center, w[0], w[1]);
+            assert!(d >= 0.08 - 1e-9, "{w:?}: {d}");
+        }
+    }
+
+    #[test]
+    fn the_fence_refuses_a_way_point_far_outside_the_workspace_only() {
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        let c = ws.centre();
+        assert!(fence_refusal(&ws, &[c, ws.corners[0]]).is_none());
+        let near = [ws.corners[0][0] - 0.1, ws.corners[0][1]];
+        assert!(fence_refusal(&ws, &[c, near]).is_none());
+        let far = [c[0], c[1] + 2.0];
+        match fence_refusal(&ws, &[c, near, far]) {
+            Some(TrialOutcome::Refused { waypoint, reason }) => {
+                assert_eq!(waypoint, Some(2));
+                assert!(reason.contains("outside the workspace"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }
