@@ -119,6 +119,15 @@ fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint(
         assert!(c["end_error_m"].as_f64().unwrap() < 0.01, "{c}");
     }
     assert!(summary(&online, "first_trials") <= 25.0);
+    // The report says how the marker was seen: pixels of the daemon's
+    // rendered frames online, the fast camera offline.
+    assert_eq!(online["summary"]["observation"], "image", "{online:#}");
+    assert_eq!(offline["summary"]["observation"], "fast", "{offline:#}");
+    // The truth from the daemon's state stream: the tool kept clear.
+    for c in online["constraints"].as_array().unwrap() {
+        let truth = &c["truth"];
+        assert!(truth["clearance_m"].as_f64().unwrap() >= 0.0, "{c}");
+    }
     // A new constraint between the learnt ones, from the robot DCS alone.
     let fed = learner(&[
         "feed",

@@ -392,7 +392,7 @@ pub fn print_table(report: &Report) {
     let _ = writeln!(
         out,
         "mode {}: first constraint {} trials ({} calibration moves included), later {} on average, \
-         speed-up {}, solved {:.0} %, {} trials in all, robot DCS {} units",
+         speed-up {}, solved {:.0} %, {} trials in all, robot DCS {} units, marker observed by the {} camera",
         s.mode,
         s.first_trials,
         s.calibration_trials,
@@ -401,7 +401,8 @@ pub fn print_table(report: &Report) {
         s.speedup.map_or("-".into(), |x| format!("{x:.1}x")),
         100.0 * s.solved_fraction,
         s.total_trials,
-        s.robot_units
+        s.robot_units,
+        s.observation
     );
 }
 

@@ -204,6 +204,14 @@ pub struct ConstraintReport {
     pub end_error_px: f64,
     /// Clearance from the obstacle circle in the image, pixels (`null` without one).
     pub clearance_px: Option<f64>,
+    /// Way points of the best trial the camera did not see and the robot
+    /// predicted (hidden behind an obstacle; [`reward::predict_hidden`]).
+    #[serde(default)]
+    pub hidden_waypoints: usize,
+    /// Set when the image start and end were refined from the robot's rest
+    /// views ([`TargetRefinement`]).
+    #[serde(default)]
+    pub refined_targets: Option<TargetRefinement>,
     /// The human path's own clearance from the same region, pixels (`null`
     /// without an obstacle): below 0, the human model's path for this
     /// constraint enters the region it was asked to go round, and imitating
@@ -315,6 +323,10 @@ pub struct Summary {
     /// Constraints that pass the truth test / constraints (`null` where the
     /// robot cannot know the truth).
     pub truth_solved_fraction: Option<f64>,
+    /// How the robot observed the marker ([`TrialRobot::observation`]:
+    /// `"image"` or `"fast"`).
+    #[serde(default)]
+    pub observation: String,
 }
 
 /// The report: `{"constraints": [...], "summary": {...}}`.
@@ -439,12 +451,26 @@ pub fn keep_out(map: &FourCornerMap, obstacle: TableObstacle, inflation_m: f64) 
     }
 }
 
-/// The task in image space for `constraint`.
+/// The task in image space for `constraint`, its start and end placed by
+/// the four-corner map.
 pub fn image_task(
     scenario: &Scenario,
     constraint: &Constraint,
     map: &FourCornerMap,
     waypoints: usize,
+) -> Result<ImageTask, TransferError> {
+    image_task_at(scenario, constraint, map, waypoints, None)
+}
+
+/// [`image_task`] with the image start and end given (`targets`, pixels:
+/// where the robot has seen its marker at rest there, see
+/// [`RestViews::seen_at`]) instead of mapped.
+fn image_task_at(
+    scenario: &Scenario,
+    constraint: &Constraint,
+    map: &FourCornerMap,
+    waypoints: usize,
+    targets: Option<[[f64; 2]; 2]>,
 ) -> Result<ImageTask, TransferError> {
     let unmappable = |what: &str| {
         TransferError::Calibration(format!(
@@ -452,12 +478,18 @@ pub fn image_task(
             constraint.name
         ))
     };
-    let start = map
-        .to_image(constraint.start)
-        .ok_or_else(|| unmappable("start"))?;
-    let end = map
-        .to_image(constraint.end)
-        .ok_or_else(|| unmappable("end"))?;
+    let start = match targets {
+        Some([s, _]) => s,
+        None => map
+            .to_image(constraint.start)
+            .ok_or_else(|| unmappable("start"))?,
+    };
+    let end = match targets {
+        Some([_, e]) => e,
+        None => map
+            .to_image(constraint.end)
+            .ok_or_else(|| unmappable("end"))?,
+    };
     let circle = |o: TableObstacle, grow: f64| {
         let k = keep_out(map, o, grow);
         obstacle_circle(map, k.center_m, k.radius_m)
@@ -506,6 +538,13 @@ pub fn image_task(
         }
     }
     Ok(best.1)
+}
+
+/// Searches run again on refined targets per constraint, at most.
+const MAX_REFINEMENTS: usize = 3;
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// The report of one constraint from its best trial.
@@ -561,33 +600,72 @@ fn constraint_report(
         start,
         truth,
         recalibration: None,
+        hidden_waypoints: s.predicted,
+        refined_targets: None,
         human_clearance_px: None,
     }
 }
 
-/// The median, over `trials`, of the distance between where the camera saw
-/// the marker at the first way point (the arm at rest there after the
-/// approach) and where `map` puts the commanded point: how well the robot's
-/// calibration still fits (`None` without such a trial).
-fn rest_residual(
-    spec: &super::TrajectorySpec,
-    map: &FourCornerMap,
-    trials: &[Trial],
-) -> Option<f64> {
-    let mut d: Vec<f64> = trials
-        .iter()
-        .filter(|t| t.refused.is_none())
-        .filter_map(|t| {
-            let seen = t.image.first().copied().flatten()?;
-            let at = map.to_image(*spec.decode(&t.theta).first()?)?;
-            Some((seen[0] - at[0]).hypot(seen[1] - at[1]))
-        })
-        .collect();
-    if d.is_empty() {
-        return None;
+/// Where the robot has seen its marker with the arm at rest: each executed
+/// trial's first and last way point (the arm rests there after the approach
+/// and at the trajectory's end), the commanded table point and the pixel.
+/// Through them the robot learns where its targets really are in the image
+/// where its four-corner map is off (a lens the homography cannot follow).
+#[derive(Debug, Clone, Default)]
+pub struct RestViews {
+    views: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl RestViews {
+    /// Radius round a table point within which views count, metres.
+    pub const RADIUS_M: f64 = 0.01;
+
+    /// Adds the rest views of `trials`.
+    pub fn add(&mut self, spec: &super::TrajectorySpec, trials: &[Trial]) {
+        for t in trials.iter().filter(|t| t.refused.is_none()) {
+            let points = spec.decode(&t.theta);
+            for i in [0, points.len().saturating_sub(1)] {
+                if let (Some(p), Some(Some(v))) = (points.get(i), t.image.get(i)) {
+                    self.views.push((*p, *v));
+                }
+            }
+        }
     }
-    d.sort_by(f64::total_cmp);
-    Some(d[d.len() / 2])
+
+    /// Where the camera shows the marker at rest at table point `p`: `map`'s
+    /// point moved by the mean offset, from their mapped points, of the views
+    /// within [`RestViews::RADIUS_M`] of `p` (`None` without one).
+    pub fn seen_at(&self, map: &FourCornerMap, p: [f64; 2]) -> Option<[f64; 2]> {
+        let at = map.to_image(p)?;
+        let (mut sum, mut n) = ([0.0; 2], 0_usize);
+        for (q, v) in &self.views {
+            if (q[0] - p[0]).hypot(q[1] - p[1]) > Self::RADIUS_M {
+                continue;
+            }
+            let Some(m) = map.to_image(*q) else { continue };
+            sum = [sum[0] + v[0] - m[0], sum[1] + v[1] - m[1]];
+            n += 1;
+        }
+        (n > 0).then(|| [at[0] + sum[0] / n as f64, at[1] + sum[1] / n as f64])
+    }
+
+    /// Forgets every view (after the camera moved).
+    pub fn clear(&mut self) {
+        self.views.clear();
+    }
+}
+
+/// How a constraint's image start and end were refined from the robot's rest
+/// views ([`RestViews`]): the map's targets were off by more than
+/// [`RewardConfig::refine_targets_above_px`](super::RewardConfig::refine_targets_above_px).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TargetRefinement {
+    /// Searches run again with refined targets.
+    pub times: usize,
+    /// How far the last refinement moved the start target, pixels.
+    pub start_moved_px: f64,
+    /// How far it moved the end target, pixels.
+    pub end_moved_px: f64,
 }
 
 /// The success test of `constraint` for the learner: `config` with the
@@ -827,6 +905,8 @@ pub fn run<R: TrialRobot + ?Sized>(
         }
     };
     let mut learner = AnyLearner::new(options.mode, scenario);
+    let mut rest = RestViews::default();
+    let mut map_misfit_px = 0.0_f64;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut reports = Vec::with_capacity(scenario.constraints.len());
     let mut details = Vec::with_capacity(scenario.constraints.len());
@@ -845,20 +925,27 @@ pub fn run<R: TrialRobot + ?Sized>(
         let c = constraint.vector();
         let mut spent = 0_usize;
         let mut recalibration: Option<Recalibration> = None;
+        let mut targets: Option<[[f64; 2]; 2]> = None;
+        let mut refined: Option<TargetRefinement> = None;
+        let mut previous: Option<(Vec<f64>, StartChoice, bool)> = None;
         let (task, config, choice, warm_start, result) = loop {
             let map = model.map;
-            let task = image_task(scenario, constraint, &map, spec.waypoints)?;
+            let task = image_task_at(scenario, constraint, &map, spec.waypoints, targets)?;
             let config = local_reward(&scenario.reward, &map, constraint);
-            let (start, choice, hint) = choose_start(
-                options.mode,
-                &scenario.engineered,
-                &spec,
-                &map,
-                &task,
-                &config,
-                &model,
-                constraint,
-            );
+            let (start, choice, hint) = match previous.take() {
+                // Refined targets: on from the best of the search before.
+                Some((theta, choice, _)) => (theta, choice, None),
+                None => choose_start(
+                    options.mode,
+                    &scenario.engineered,
+                    &spec,
+                    &map,
+                    &task,
+                    &config,
+                    &model,
+                    constraint,
+                ),
+            };
             let warm_start = !matches!(choice.used.as_str(), "null" | "proposal");
             learner.prepare(&Context {
                 constraint: c.clone(),
@@ -866,9 +953,22 @@ pub fn run<R: TrialRobot + ?Sized>(
                 hint,
             });
             let budget = scenario.max_trials.saturating_sub(spent).max(1);
-            let mut eval = Evaluator::new(&mut *robot, &task, config, budget);
+            // Once a recalibration has shown the map's own error (the
+            // corners unmoved), only a residual well beyond it means a moved
+            // camera.
+            let threshold = scenario
+                .reward
+                .recalibrate_above_px
+                .max(2.0 * map_misfit_px);
+            let mut eval = Evaluator::new(&mut *robot, &task, config, budget).with_map(map);
+            if recalibration.is_none() {
+                eval.watch_calibration(map, threshold);
+            }
             let result = search::solve(&mut learner, &mut eval, &start, &mut rng)?;
-            let residual = rest_residual(&spec, &map, &eval.history);
+            let residual = eval
+                .suspect()
+                .or_else(|| search::rest_residual(&spec, &map, &eval.history));
+            rest.add(&spec, &eval.history);
             let used = eval.used();
             let Some(result) = result else {
                 return Err(TransferError::Robot(RobotError::Other(format!(
@@ -878,7 +978,6 @@ pub fn run<R: TrialRobot + ?Sized>(
             };
             // The map no longer fits what the camera shows where the arm is
             // at rest: recalibrate once and search again with the new map.
-            let threshold = scenario.reward.recalibrate_above_px;
             if recalibration.is_none()
                 && residual.is_some_and(|r| r > threshold)
                 && spent + used + 4 < scenario.max_trials
@@ -901,18 +1000,48 @@ pub fn run<R: TrialRobot + ?Sized>(
                     recalibration: &event,
                 });
                 recalibration = Some(event);
-                if moved > threshold / 2.0 {
+                if moved > scenario.reward.recalibrate_above_px / 2.0 {
                     // The camera moved: search again with the new map, this
                     // search's trials and the 4 visits counted.
                     spent += used + 4;
                     model.recalibrated(new);
+                    rest.clear();
+                    targets = None;
                     continue;
                 }
                 // The corners are where they were: the map's own error, not
                 // a moved camera; keep this search's result (its trials are
-                // in it) and count the 4 visits.
+                // in it), count the 4 visits, and refine the targets below.
+                map_misfit_px = map_misfit_px.max(residual.unwrap_or(0.0));
                 spent += 4;
-                break (task, config, choice, warm_start, result);
+                if !result.solved && spent + used < scenario.max_trials {
+                    // The search was stopped to recalibrate: on from its best.
+                    spent += used;
+                    previous = Some((result.best.theta.clone(), choice, warm_start));
+                    continue;
+                }
+            }
+            // Where the robot has seen its marker at rest at the start and
+            // the end differs from where the map puts them: search on
+            // towards what the camera really shows there.
+            let seen = [constraint.start, constraint.end].map(|p| rest.seen_at(&map, p));
+            if let ([Some(s), Some(e)], true) = (seen, result.solved) {
+                let moved = [dist(s, task.start), dist(e, task.end)];
+                let times = refined.map_or(0, |r| r.times);
+                if moved[0].max(moved[1]) > scenario.reward.refine_targets_above_px
+                    && times < MAX_REFINEMENTS
+                    && spent + used < scenario.max_trials
+                {
+                    refined = Some(TargetRefinement {
+                        times: times + 1,
+                        start_moved_px: moved[0],
+                        end_moved_px: moved[1],
+                    });
+                    targets = Some([s, e]);
+                    spent += used;
+                    previous = Some((result.best.theta.clone(), choice, warm_start));
+                    continue;
+                }
             }
             break (task, config, choice, warm_start, result);
         };
@@ -930,6 +1059,7 @@ pub fn run<R: TrialRobot + ?Sized>(
             truth,
         );
         report.recalibration = recalibration;
+        report.refined_targets = refined;
         report.human_clearance_px = task.obstacle.map(|_| {
             let human: Vec<Option<[f64; 2]>> = task.human.iter().map(|&p| Some(p)).collect();
             reward::score(&task, &human, &config).clearance_px
@@ -970,13 +1100,14 @@ pub fn run<R: TrialRobot + ?Sized>(
         });
     }
     robot.set_obstacles(&[])?;
-    let summary = summarise(
+    let mut summary = summarise(
         &reports,
         options,
         calibration_trials,
         robot.trials() - trials_before,
         model.units(),
     );
+    summary.observation = robot.observation().to_owned();
     Ok(Outcome {
         report: Report {
             constraints: reports,
@@ -1022,6 +1153,7 @@ fn summarise(
         total_trials,
         robot_units,
         truth_solved_fraction,
+        observation: String::new(),
     }
 }
 
@@ -1109,35 +1241,187 @@ mod tests {
         assert_eq!(out.model.units(), 4);
     }
 
+    /// A human model of spread endpoints (300 SYNTHETIC demos), fitted once.
+    fn spread_model() -> &'static crate::model::HumanModel {
+        static MODEL: std::sync::OnceLock<crate::model::HumanModel> = std::sync::OnceLock::new();
+        MODEL.get_or_init(|| {
+            let camera =
+                mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+            let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+            let table = TableObstacleOptions {
+                count: 300,
+                ..crate::transfer::human::spread_table_options()
+            };
+            synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
+                .expect("model")
+        })
+    }
+
+    /// `count` constraints drawn from tuning `seed`.
+    fn spread_scenario(seed: u64, count: usize) -> Scenario {
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        let constraints = crate::transfer::scenes::draw_scene_set(
+            seed,
+            &ws,
+            &crate::transfer::scenes::SceneSetOptions {
+                constraints: count,
+                ..Default::default()
+            },
+        )
+        .expect("scenes");
+        Scenario::with_model(spread_model().clone(), constraints)
+    }
+
+    /// The default learner on `scenario` in a cell with `conditions` and
+    /// `camera`.
+    fn run_in_cell(
+        scenario: &Scenario,
+        camera: &mimic_sim::CameraConfig,
+        conditions: crate::transfer::offline::CellConditions,
+    ) -> Outcome {
+        let scene = mimic_sim::SceneConfig::default();
+        let spec = crate::transfer::TrajectorySpec::new(scene.workspace.centre());
+        let mut robot = OfflineRobot::with_conditions(
+            spec,
+            &mimic_sim::SimConfig::default(),
+            &scene,
+            camera,
+            conditions,
+        )
+        .expect("robot");
+        run(
+            &mut robot,
+            scenario,
+            &scene.workspace,
+            &RunOptions {
+                mode: Mode::Default,
+                seed: 1,
+            },
+            None,
+            &mut |_| {},
+        )
+        .expect("run")
+    }
+
+    #[test]
+    fn rest_views_give_the_offset_the_camera_shows_near_a_point_only() {
+        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        let z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+        let px = |p: [f64; 2]| camera.project([p[0], p[1], z]).expect("in view");
+        let map = FourCornerMap::new(ws.corners, ws.corners.map(px)).expect("map");
+        let spec = crate::transfer::TrajectorySpec::new(ws.centre());
+        let (a, b) = ([0.55, -0.1], [0.7, 0.2]);
+        let theta = spec.encode(
+            &(0..spec.waypoints)
+                .map(|i| {
+                    let t = i as f64 / (spec.waypoints - 1) as f64;
+                    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+                })
+                .collect::<Vec<_>>(),
+        );
+        let points = spec.decode(&theta);
+        let shift = [3.0, -2.0];
+        let image: Vec<Option<[f64; 2]>> = points
+            .iter()
+            .map(|&p| map.to_image(p).map(|v| [v[0] + shift[0], v[1] + shift[1]]))
+            .collect();
+        let trial = Trial {
+            theta,
+            image,
+            refused: None,
+            score: reward::Score::refused(&RewardConfig::default(), spec.waypoints),
+            truth: None,
+        };
+        let mut rest = RestViews::default();
+        assert_eq!(rest.seen_at(&map, points[0]), None);
+        rest.add(&spec, &[trial]);
+        for p in [points[0], *points.last().expect("points")] {
+            let seen = rest.seen_at(&map, p).expect("a view there");
+            let at = map.to_image(p).expect("maps");
+            assert!(dist(seen, [at[0] + shift[0], at[1] + shift[1]]) < 1e-9);
+        }
+        // Between the ends, 0.1 m from either: no view.
+        assert_eq!(rest.seen_at(&map, [0.625, 0.05]), None);
+        rest.clear();
+        assert_eq!(rest.seen_at(&map, points[0]), None);
+    }
+
+    /// A camera bumped right after the calibration: the robot notices within
+    /// a few trials (not after a whole budget), calibrates again, and the
+    /// arm's true path passes.
+    #[test]
+    fn a_camera_bumped_after_calibration_is_noticed_early_and_recalibrated() {
+        let conditions = crate::transfer::offline::CellConditions {
+            camera_nudge: Some(crate::transfer::offline::CameraNudge::bump(4)),
+            ..Default::default()
+        };
+        let out = run_in_cell(
+            &spread_scenario(5, 3),
+            &mimic_sim::CameraConfig::default(),
+            conditions,
+        );
+        let first = &out.report.constraints[0];
+        let r = first.recalibration.expect("noticed");
+        assert!(r.corners_moved_px > 3.0, "{r:?}");
+        assert!(r.after_trials <= 6, "{r:?}");
+        assert!(first.trials <= 20, "{first:?}");
+        for c in &out.report.constraints {
+            assert!(c.solved && c.truth.expect("truth").solved, "{c:?}");
+        }
+    }
+
+    /// A lens the four-corner homography cannot follow: the robot moves its
+    /// start and end targets to where it has seen its marker at rest there,
+    /// and the true endpoints land within the truth test's 5 mm.
+    #[test]
+    fn a_strong_lens_is_met_by_targets_refined_from_the_robots_rest_views() {
+        let camera = mimic_sim::CameraConfig::default().with_strong_distortion();
+        let out = run_in_cell(&spread_scenario(6, 3), &camera, Default::default());
+        assert!(
+            out.report
+                .constraints
+                .iter()
+                .any(|c| c.refined_targets.is_some()),
+            "{:?}",
+            out.report
+        );
+        for c in &out.report.constraints {
+            let t = c.truth.expect("truth");
+            assert!(c.solved, "{c:?}");
+            assert!(t.start_error_m <= 0.005 && t.end_error_m <= 0.005, "{c:?}");
+        }
+    }
+
+    /// Obstacles tall enough to hide the marker for part of a path: the
+    /// hidden way points are predicted from the commanded ones, and the
+    /// truth (the flange's path, projected without occlusion) passes.
+    #[test]
+    fn way_points_hidden_behind_a_tall_obstacle_are_predicted_and_the_truth_passes() {
+        let conditions = crate::transfer::offline::CellConditions {
+            obstacle_height_m: 0.5,
+            ..Default::default()
+        };
+        let out = run_in_cell(
+            &spread_scenario(2, 4),
+            &mimic_sim::CameraConfig::default(),
+            conditions,
+        );
+        let mut hidden = 0;
+        for c in &out.report.constraints {
+            assert!(c.solved && c.truth.expect("truth").solved, "{c:?}");
+            hidden += c.hidden_waypoints;
+        }
+        assert!(hidden > 0, "no way point was hidden: {:?}", out.report);
+    }
+
     /// Seeded scenes with spread endpoints (tuning seeds): the default
     /// learner passes the truth test on each constraint: the simulator's
     /// tool never touches the obstacle in 3-D, the approach moves included.
     #[test]
     fn the_default_learner_keeps_the_tool_clear_of_obstacles_it_was_never_shown() {
-        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
-        let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
-        let table = TableObstacleOptions {
-            count: 300,
-            ..crate::transfer::human::spread_table_options()
-        };
-        let model = synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
-            .expect("m");
-        let ws = mimic_sim::SceneConfig::default().workspace;
         for seed in [3, 8] {
-            let constraints = crate::transfer::scenes::draw_scene_set(
-                seed,
-                &ws,
-                &crate::transfer::scenes::SceneSetOptions {
-                    constraints: 4,
-                    ..Default::default()
-                },
-            )
-            .expect("scenes");
-            let out = run_series(
-                &Scenario::with_model(model.clone(), constraints),
-                Mode::Default,
-                seed,
-            );
+            let out = run_series(&spread_scenario(seed, 4), Mode::Default, seed);
             for c in &out.report.constraints {
                 let t = c.truth.expect("the simulator knows the truth");
                 assert!(t.clearance_m.expect("an obstacle") >= 0.0, "{c:?}");

@@ -831,6 +831,12 @@ impl TrialRobot for OfflineRobot {
         self.trials
     }
 
+    /// Always the camera's fast observation (the offline robot renders no
+    /// pixels).
+    fn observation(&self) -> &'static str {
+        "fast"
+    }
+
     /// The executed path of the last trajectory (see the [module
     /// docs](self)), `None` when the last trial was a visit or a refusal (or
     /// before any). The scene is the current one (obstacles set after the

@@ -998,6 +998,10 @@ impl TrialRobot for OnlineRobot {
         self.trials
     }
 
+    fn observation(&self) -> &'static str {
+        self.observation_mode()
+    }
+
     fn truth(&self) -> Option<Truth> {
         let camera = self.truth_camera.as_ref()?;
         let scene = self.scene.as_ref()?;

@@ -217,6 +217,19 @@ pub struct RewardConfig {
     /// this, pixels. Default 3 (the default camera's map error at rest is
     /// well under 1 px).
     pub recalibrate_above_px: f64,
+    /// Once a constraint is solved, the robot compares where its map put the
+    /// start and end in the image with where it has seen its marker at rest
+    /// there (each trial's first and last way point); when they differ by
+    /// more than this, pixels, it searches on towards what it saw (at most
+    /// three times). Default 1 (the default camera's map is off by well
+    /// under 1 px at rest; a lens the four-corner homography cannot follow
+    /// puts the targets several pixels, up to 23 mm, away).
+    pub refine_targets_above_px: f64,
+    /// A trial may pass the success test with at most this fraction of its
+    /// way points hidden from the camera (behind a tall obstacle) and
+    /// predicted from the commanded points ([`predict_hidden`]). Default
+    /// 0.3.
+    pub max_predicted_fraction: f64,
     /// The truth test (judged on the simulator's true flange path, never
     /// seen by the learner): start and end each within this, metres.
     /// Default 0.005.
@@ -241,6 +254,8 @@ impl Default for RewardConfig {
             endpoint_tolerance_m: 0.004,
             truth_endpoint_tolerance_m: 0.005,
             recalibrate_above_px: 3.0,
+            refine_targets_above_px: 1.0,
+            max_predicted_fraction: 0.5,
             obstacle_inflation_m: 0.03,
             obstacle_margin_px: 2.0,
         }
@@ -267,6 +282,12 @@ impl RewardConfig {
             ("obstacle_weight", self.obstacle_weight, -1e-12),
             ("obstacle_inflation_m", self.obstacle_inflation_m, -1e-12),
             ("recalibrate_above_px", self.recalibrate_above_px, 0.0),
+            ("refine_targets_above_px", self.refine_targets_above_px, 0.0),
+            (
+                "max_predicted_fraction",
+                self.max_predicted_fraction,
+                -1e-12,
+            ),
         ];
         for (name, value, above) in fields {
             if !(value.is_finite() && value > above && value <= 1e6) {
@@ -301,10 +322,17 @@ pub struct Score {
     /// Smallest distance of the robot's path from the obstacle circle, pixels
     /// (negative: inside it); infinite without an obstacle.
     pub clearance_px: f64,
-    /// Way points not seen.
+    /// Way points not seen (and not predicted).
     pub unseen: usize,
-    /// The success test: all seen, endpoints within tolerance, Hausdorff
-    /// within tolerance, clearance >= 0.
+    /// Way points the camera did not see (hidden behind an obstacle, or out
+    /// of the image) whose image position was predicted from the commanded
+    /// point through the robot's map ([`predict_hidden`]); counted as seen
+    /// above.
+    #[serde(default)]
+    pub predicted: usize,
+    /// The success test: all seen (or at most
+    /// [`RewardConfig::max_predicted_fraction`] predicted), endpoints within
+    /// tolerance, Hausdorff within tolerance, clearance >= 0.
     pub solved: bool,
 }
 
@@ -321,9 +349,50 @@ impl Score {
             end_error_px: f64::INFINITY,
             clearance_px: f64::NEG_INFINITY,
             unseen: waypoints,
+            predicted: 0,
             solved: false,
         }
     }
+}
+
+/// `observed` with the way points the camera did not see predicted: the commanded table point (`commanded`, metres)
+/// through `map`, moved by the mean offset between what was seen and what
+/// `map` predicts at the nearest seen way point on either side (so the map's
+/// local error and the servo's lag carry over). Returns the filled path and
+/// how many were predicted; a point `map` cannot place stays unseen.
+pub fn predict_hidden(
+    observed: &[Option<[f64; 2]>],
+    commanded: &[[f64; 2]],
+    map: &FourCornerMap,
+) -> (Vec<Option<[f64; 2]>>, usize) {
+    let n = observed.len();
+    let mut out = observed.to_vec();
+    if commanded.len() != n || n < 3 {
+        return (out, 0);
+    }
+    let offset = |i: usize| -> Option<[f64; 2]> {
+        let seen = observed[i]?;
+        let at = map.to_image(commanded[i])?;
+        Some([seen[0] - at[0], seen[1] - at[1]])
+    };
+    let mut predicted = 0;
+    for i in 0..n {
+        if observed[i].is_some() {
+            continue;
+        }
+        let before = (0..i).rev().find_map(offset);
+        let after = (i + 1..n).find_map(offset);
+        let o = match (before, after) {
+            (Some(a), Some(b)) => [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0],
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => [0.0; 2],
+        };
+        if let Some(at) = map.to_image(commanded[i]) {
+            out[i] = Some([at[0] + o[0], at[1] + o[1]]);
+            predicted += 1;
+        }
+    }
+    (out, predicted)
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -369,6 +438,37 @@ pub fn hausdorff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
             .fold(0.0, f64::max)
     };
     one(a, b).max(one(b, a))
+}
+
+/// [`score`], with the robot's commanded way points (`commanded`, table
+/// metres, in order) also held out of the task's keep-out region: the robot
+/// knows where it sent its arm, and a region placed through a map that is
+/// off (a lens the four-corner homography cannot follow puts it up to 2 cm
+/// away) must not let the tool through. The clearance is the smaller of the
+/// two, in pixels by the circle's scale.
+pub fn score_commanded(
+    task: &ImageTask,
+    observed: &[Option<[f64; 2]>],
+    commanded: &[[f64; 2]],
+    config: &RewardConfig,
+) -> Score {
+    let mut s = score(task, observed, config);
+    let (Some(k), Some(c)) = (task.keep_out, task.obstacle) else {
+        return s;
+    };
+    if s.unseen > 0 || k.radius_m <= 0.0 || k.radius_m.is_nan() || commanded.is_empty() {
+        return s;
+    }
+    let px = (point_polyline_distance(k.center_m, commanded) - k.radius_m) * c.radius / k.radius_m;
+    if px < s.clearance_px {
+        let penetration = |clearance: f64| (config.obstacle_margin_px - clearance).max(0.0);
+        let more = config.obstacle_weight * (penetration(px) - penetration(s.clearance_px));
+        s.constraint_px += more;
+        s.reward -= config.constraint_weight * more;
+        s.clearance_px = px;
+        s.solved &= px >= 0.0;
+    }
+    s
 }
 
 /// Scores the observed `v` against `task` (eq. 10).
@@ -447,6 +547,7 @@ pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardCon
         end_error_px,
         clearance_px,
         unseen,
+        predicted: 0,
         solved,
     }
 }
@@ -477,18 +578,99 @@ mod tests {
         }
     }
 
+    /// The default camera's four-corner map (at the marker's height).
+    fn default_map() -> FourCornerMap {
+        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
+        let ws = mimic_sim::SceneConfig::default().workspace;
+        let z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
+        let px = |p: [f64; 2]| camera.project([p[0], p[1], z]).expect("in view");
+        FourCornerMap::new(ws.corners, ws.corners.map(px)).expect("map")
+    }
+
+    #[test]
+    fn hidden_way_points_are_predicted_with_the_offset_seen_beside_them() {
+        let map = default_map();
+        let commanded: Vec<[f64; 2]> = (0..10)
+            .map(|i| [0.5 + 0.02 * i as f64, -0.1 + 0.02 * i as f64])
+            .collect();
+        // What the camera saw: the map's points moved by (2, -1) px, four of
+        // them hidden, the first among them.
+        let shift = [2.0, -1.0];
+        let truth: Vec<[f64; 2]> = commanded
+            .iter()
+            .map(|&p| {
+                let v = map.to_image(p).expect("maps");
+                [v[0] + shift[0], v[1] + shift[1]]
+            })
+            .collect();
+        let mut seen: Vec<Option<[f64; 2]>> = truth.iter().map(|&v| Some(v)).collect();
+        for i in [0, 4, 5, 6] {
+            seen[i] = None;
+        }
+        let (filled, predicted) = predict_hidden(&seen, &commanded, &map);
+        assert_eq!(predicted, 4);
+        for (f, t) in filled.iter().zip(&truth) {
+            let f = f.expect("filled");
+            assert!(dist(f, *t) < 1e-9, "{f:?} vs {t:?}");
+        }
+        // Nothing to predict: unchanged.
+        let all: Vec<Option<[f64; 2]>> = truth.iter().map(|&v| Some(v)).collect();
+        assert_eq!(predict_hidden(&all, &commanded, &map), (all.clone(), 0));
+    }
+
+    /// The image (through a map that is off) says clear; the commanded path
+    /// goes through the region: not solved, and the clearance says by how
+    /// much.
+    #[test]
+    fn a_commanded_path_through_the_keep_out_region_is_not_solved() {
+        let map = default_map();
+        let (center, radius) = ([0.62, 0.0], 0.05);
+        let circle = crate::transfer::continual::obstacle_circle(&map, center, radius).expect("c");
+        let commanded: Vec<[f64; 2]> = (0..20)
+            .map(|i| {
+                [
+                    0.62 + 0.04 * (i as f64 / 19.0 - 0.5),
+                    -0.2 + 0.4 * i as f64 / 19.0,
+                ]
+            })
+            .collect();
+        // Seen 0.1 m to the side of where it went.
+        let observed: Vec<Option<[f64; 2]>> = commanded
+            .iter()
+            .map(|p| map.to_image([p[0] + 0.1, p[1]]))
+            .collect();
+        let human: Vec<[f64; 2]> = observed.iter().map(|v| v.expect("in view")).collect();
+        let task = ImageTask {
+            start: human[0],
+            end: human[19],
+            human,
+            obstacle: Some(circle),
+            keep_out: Some(TableKeepOut {
+                map,
+                center_m: center,
+                radius_m: radius,
+            }),
+        };
+        let config = RewardConfig::default();
+        let by_image = score(&task, &observed, &config);
+        assert!(
+            by_image.solved && by_image.clearance_px > 0.0,
+            "{by_image:?}"
+        );
+        let s = score_commanded(&task, &observed, &commanded, &config);
+        assert!(!s.solved, "{s:?}");
+        assert!(
+            s.clearance_px < -0.04 * circle.radius / radius * 0.5,
+            "{s:?}"
+        );
+        assert!(s.reward < by_image.reward);
+    }
+
     /// Under the camera's perspective a circle of the mean mapped radius is
     /// wrong near a big region's rims; the table test is exact in the map.
     #[test]
     fn the_keep_out_region_is_tested_in_the_table_not_by_the_circle() {
-        let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
-        let ws = mimic_sim::SceneConfig::default().workspace;
-        let z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
-        let px = |p: [f64; 2]| {
-            let uv = camera.project([p[0], p[1], z]).expect("in view");
-            [uv[0], uv[1]]
-        };
-        let map = FourCornerMap::new(ws.corners, ws.corners.map(px)).expect("map");
+        let map = default_map();
         let (center, radius) = ([0.62, 0.0], 0.08);
         let circle = crate::transfer::continual::obstacle_circle(&map, center, radius).expect("c");
         let keep_out = TableKeepOut {

@@ -256,6 +256,11 @@ pub trait TrialRobot {
     /// Trials so far (every executed or refused trajectory and every visit).
     fn trials(&self) -> u64;
 
+    /// How the marker is observed: `"image"` (found in rendered camera
+    /// pixels) or `"fast"` (the camera's projected marker point with its
+    /// noise and visibility, no pixels), for the report.
+    fn observation(&self) -> &'static str;
+
     /// What really happened in the last executed trajectory (see [`Truth`]),
     /// or `None` where this robot cannot know it (a real arm) or the last
     /// trial was refused. Not a trial; never used by a learner.
@@ -292,6 +297,9 @@ impl<R: TrialRobot + ?Sized> TrialRobot for &mut R {
     }
     fn trials(&self) -> u64 {
         (**self).trials()
+    }
+    fn observation(&self) -> &'static str {
+        (**self).observation()
     }
     fn truth(&self) -> Option<Truth> {
         (**self).truth()

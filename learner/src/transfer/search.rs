@@ -39,6 +39,12 @@ pub struct Evaluator<'a, R: TrialRobot + ?Sized> {
     used: usize,
     best: Option<Trial>,
     first_solved: Option<usize>,
+    /// The robot's map, to predict hidden way points ([`Evaluator::with_map`]).
+    map: Option<FourCornerMap>,
+    /// The map and threshold of [`Evaluator::watch_calibration`].
+    watch: Option<(FourCornerMap, f64)>,
+    /// The rest residual that ended the search early, pixels.
+    suspect: Option<f64>,
     /// Every trial, in order (kept for plots and tests).
     pub history: Vec<Trial>,
 }
@@ -73,8 +79,35 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
             used: 0,
             best: None,
             first_solved: None,
+            map: None,
+            watch: None,
+            suspect: None,
             history: Vec::new(),
         }
+    }
+
+    /// Way points the camera does not see (hidden behind an obstacle) are
+    /// predicted through `map` ([`reward::predict_hidden`]) before scoring.
+    pub fn with_map(mut self, map: FourCornerMap) -> Self {
+        self.map = Some(map);
+        self
+    }
+
+    /// Ends the search early, as if its budget were used up, when the camera
+    /// no longer agrees with `map` where the arm rests: after 3, 6, 12, 24,
+    /// ... executed trials without a solution, the median [`rest_residual`]
+    /// is compared with `threshold_px` ([`Evaluator::suspect`] then says
+    /// so). A moved camera is so noticed within a few trials instead of
+    /// after a whole budget spent on targets that are no longer where the
+    /// map puts them.
+    pub fn watch_calibration(&mut self, map: FourCornerMap, threshold_px: f64) {
+        self.watch = Some((map, threshold_px));
+    }
+
+    /// The rest residual, pixels, that ended the search early (see
+    /// [`Evaluator::watch_calibration`]).
+    pub fn suspect(&self) -> Option<f64> {
+        self.suspect
     }
 
     /// The task.
@@ -120,14 +153,26 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
     /// Tries `theta`, scores it, records it. Errors when the budget is used up
     /// or the robot fails.
     pub fn try_theta(&mut self, theta: &[f64]) -> Result<&Trial, SearchStop> {
-        if self.used >= self.budget {
+        if self.used >= self.budget || self.suspect.is_some() {
             return Err(SearchStop::Budget);
         }
         self.used += 1;
         let n = self.task.human.len();
         let trial = match self.robot.try_trajectory(theta)? {
             TrialOutcome::Executed(obs) => {
-                let score = reward::score(self.task, &obs.image, &self.config);
+                let commanded = self.robot.spec().decode(theta);
+                let (seen, predicted) = match &self.map {
+                    Some(map) if obs.image.iter().any(Option::is_none) => {
+                        reward::predict_hidden(&obs.image, &commanded, map)
+                    }
+                    _ => (obs.image.clone(), 0),
+                };
+                let mut score = reward::score_commanded(self.task, &seen, &commanded, &self.config);
+                if predicted > 0 {
+                    score.predicted = predicted;
+                    score.solved &=
+                        predicted as f64 <= self.config.max_predicted_fraction * n as f64;
+                }
                 Trial {
                     theta: theta.to_vec(),
                     image: obs.image,
@@ -160,8 +205,45 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
             self.best = Some(trial.clone());
         }
         self.history.push(trial);
+        if let Some((map, threshold)) = &self.watch
+            && self.first_solved.is_none()
+        {
+            let executed = self.history.iter().filter(|t| t.refused.is_none()).count();
+            let due = executed >= 3 && executed % 3 == 0 && (executed / 3).is_power_of_two();
+            if due
+                && let Some(r) = rest_residual(self.robot.spec(), map, &self.history)
+                && r > *threshold
+            {
+                self.suspect = Some(r);
+            }
+        }
         Ok(&self.history[self.history.len() - 1])
     }
+}
+
+/// The median, over `trials`, of the distance between where the camera saw
+/// the marker at the first way point (the arm at rest there after the
+/// approach) and where `map` puts the commanded point: how well the robot's
+/// calibration still fits (`None` without such a trial).
+pub fn rest_residual(
+    spec: &super::TrajectorySpec,
+    map: &FourCornerMap,
+    trials: &[Trial],
+) -> Option<f64> {
+    let mut d: Vec<f64> = trials
+        .iter()
+        .filter(|t| t.refused.is_none())
+        .filter_map(|t| {
+            let seen = t.image.first().copied().flatten()?;
+            let at = map.to_image(*spec.decode(&t.theta).first()?)?;
+            Some((seen[0] - at[0]).hypot(seen[1] - at[1]))
+        })
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
 }
 
 /// A node of a search tree, for the Fig. 22 plot: a tried state and the state
