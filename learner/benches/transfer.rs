@@ -13,8 +13,10 @@ use mimic_learner::transfer::continual::{self, Mode, RunOptions};
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::offline::CellConditions;
 use mimic_learner::transfer::reward::{self, RewardConfig};
+use mimic_learner::transfer::robot::TableObstacle;
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
 use mimic_learner::transfer::{OfflineRobot, TrialOutcome, TrialRobot};
+use mimic_sim::SceneConfig;
 
 fn scenario(count: usize) -> Scenario {
     let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).unwrap();
@@ -81,6 +83,42 @@ fn trials(c: &mut Criterion) {
     c.bench_function("reward (eq. 10) of one observation", |b| {
         b.iter(|| reward::score(&task, std::hint::black_box(&obs.image), &config))
     });
+    // With an obstacle beside the path: the image circle alone (as before
+    // issue 11's keep-out region), and the keep-out region tested in the
+    // table through the map with the commanded way points held out of it
+    // too (what every trial now costs).
+    let map = continual::calibrate(&mut robot, &SceneConfig::default().workspace).unwrap();
+    let obstacle = TableObstacle {
+        center: [0.7, 0.0],
+        radius: 0.03,
+    };
+    let keep_out = continual::keep_out(&map, obstacle, 0.03);
+    let circle = continual::obstacle_circle(&map, keep_out.center_m, keep_out.radius_m).unwrap();
+    let circle_only = reward::ImageTask {
+        obstacle: Some(circle),
+        ..task.clone()
+    };
+    let exact = reward::ImageTask {
+        keep_out: Some(keep_out),
+        ..circle_only.clone()
+    };
+    let commanded = robot.spec().decode(&theta);
+    c.bench_function("reward with an obstacle: image circle only", |b| {
+        b.iter(|| reward::score(&circle_only, std::hint::black_box(&obs.image), &config))
+    });
+    c.bench_function(
+        "reward with an obstacle: keep-out in the table and commanded way points",
+        |b| {
+            b.iter(|| {
+                reward::score_commanded(
+                    &exact,
+                    std::hint::black_box(&obs.image),
+                    &commanded,
+                    &config,
+                )
+            })
+        },
+    );
     let series = scenario(10);
     let mut group = c.benchmark_group("continual learning, 10 obstacle constraints, offline");
     group.sample_size(10);

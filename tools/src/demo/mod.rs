@@ -137,12 +137,15 @@ pub fn run(prefix: Option<&str>, args: &DemoArgs) -> anyhow::Result<Exit> {
     let paper = paper_offline(&online, args.seed)?;
     let files = figures::write_all(&args.out, &online, &paper)?;
     let wall = wall.elapsed();
-    // Fails when the robot's own test left a scene unsolved. Where the truth
-    // (the simulator's) disagrees, the report says so in NOT SOLVED and in
-    // its result line: the tool touching the obstacle in 3-D while the image
-    // shows it clear is open work (EVALUATION.md, issue 11), shown, not
-    // hidden, but not yet a failure of the demo.
-    let solved = online.outcome.report.constraints.iter().all(|c| c.solved);
+    // Fails when a scene is left unsolved by the robot's own test or by the
+    // truth (the simulator's: start and end within 5 mm, the tool clear of
+    // the obstacle in 3-D, the shape within 8 px).
+    let solved = online
+        .outcome
+        .report
+        .constraints
+        .iter()
+        .all(|c| c.solved && c.truth.is_none_or(|t| t.solved));
     if args.json {
         let daemon = report::DaemonInfo {
             prefix: &prefix,

@@ -391,12 +391,6 @@ pub fn text(
             "  {:<13}all {n} scenes solved, by the robot's test and by the truth",
             "result"
         ))?;
-    } else if report.constraints.iter().all(|c| c.solved) {
-        out.line(&format!(
-            "  {:<13}the robot's test solved all {n} scenes; the truth did not solve {} (see NOT SOLVED above: open work, EVALUATION.md)",
-            "result",
-            unsolved.len()
-        ))?;
     } else {
         out.line(&format!(
             "  {:<13}FAILED: {} of {n} scenes not solved (see NOT SOLVED above; exit code 1)",
