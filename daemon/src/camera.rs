@@ -27,7 +27,8 @@ use mimic_sim::{
 };
 
 use crate::bridge::{Bridge, Shutter};
-use crate::ipc::{IpcError, JournalPolicy, node_name, service_name};
+use crate::ipc_setup::{IpcError, JournalPolicy};
+use crate::names::{node_name, service_name};
 
 /// Frames a subscriber's buffer holds: 320 ms at 25 Hz, the stall a reader may
 /// have under the real-time clock before it loses a frame.

@@ -26,7 +26,6 @@
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
@@ -34,14 +33,14 @@ use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::client::ClientCreateError;
-use iceoryx2::service::port_factory::request_response;
 use mimic_shm_types::services::{self, check_prefix};
 use mimic_shm_types::{
-    CommandReply, CommandRequest, ConfigSample, GoalEvent, GoalEventKind, RejectReason,
-    SceneSample, StateSample,
+    CommandReply, CommandRequest, ConfigSample, GoalEvent, GoalEventKind, SceneSample, StateSample,
 };
 
-use crate::ipc::{CLIENT_NODE_NAME, DAEMON_NODE_NAME, WAKE_DAEMON_GONE, node_name, service_name};
+pub use crate::client_error::ClientError;
+use crate::liveness::{CommandService, daemon_serves};
+use crate::names::{CLIENT_NODE_NAME, WAKE_DAEMON_GONE, node_name, service_name};
 
 /// How long opening a service may wait for one that is still being created.
 const OPEN_TIMEOUT: Duration = Duration::from_millis(200);
@@ -52,72 +51,6 @@ const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 
 type CommandPort =
     iceoryx2::port::client::Client<ipc::Service, CommandRequest, (), CommandReply, ()>;
-pub(crate) type CommandService =
-    request_response::PortFactory<ipc::Service, CommandRequest, (), CommandReply, ()>;
-
-/// Failures of the client handle.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ClientError {
-    /// No live daemon serves the prefix.
-    #[error(
-        "no mimicd is running with prefix '{prefix}' (start one with: mimicd --prefix {prefix})"
-    )]
-    NoDaemon {
-        /// The prefix.
-        prefix: String,
-    },
-    /// The prefix is not a valid service prefix.
-    #[error("invalid prefix '{prefix}': {reason}")]
-    BadPrefix {
-        /// The offending prefix.
-        prefix: String,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
-    /// Nothing arrived in time.
-    #[error("timed out after {after:?} waiting for {what}")]
-    Timeout {
-        /// What was awaited.
-        what: &'static str,
-        /// The timeout.
-        after: Duration,
-    },
-    /// The daemon's port limits are reached.
-    #[error(
-        "too many clients on prefix '{prefix}' ({what}): close some, or restart the daemon with larger port limits"
-    )]
-    TooManyClients {
-        /// The prefix.
-        prefix: String,
-        /// Which limit.
-        what: String,
-    },
-    /// The daemon speaks a different contract or uses other service settings.
-    #[error(
-        "service '{service}' is incompatible with this client ({cause}): build the client against the daemon's mimic-shm-types"
-    )]
-    Incompatible {
-        /// The service name.
-        service: String,
-        /// iceoryx2's reason.
-        cause: String,
-    },
-    /// A reply that does not answer the request or is malformed.
-    #[error("bad reply from mimicd: {0}")]
-    BadReply(String),
-    /// A state sample or goal event with a wrong magic number or version.
-    #[error("malformed message on '{service}': {reason}")]
-    BadMessage {
-        /// The service name.
-        service: String,
-        /// What is wrong.
-        reason: RejectReason,
-    },
-    /// Any other iceoryx2 failure, with context.
-    #[error("iceoryx2: {0}")]
-    Ipc(String),
-}
 
 /// A connection to one daemon: a command client, a state subscriber, a
 /// goal-event subscriber and a listener on the wake event.
@@ -609,33 +542,6 @@ impl Client {
         }
         Ok(())
     }
-}
-
-/// True if the command service has a server and a live node named
-/// [`DAEMON_NODE_NAME`] (a node another user owns counts as live). Reads the
-/// service's node list; cleans nothing, so it never races other cleaners.
-pub(crate) fn daemon_serves(service: &CommandService) -> bool {
-    if service.dynamic_config().number_of_servers() == 0 {
-        return false;
-    }
-    let mut alive = false;
-    let listed = service.nodes(|state| {
-        alive = match &state {
-            NodeState::Alive(view) => view
-                .details()
-                .as_ref()
-                .is_some_and(|d| d.name().as_str() == DAEMON_NODE_NAME),
-            NodeState::Inaccessible(_) => true,
-            NodeState::Dead(_) | NodeState::Undefined(_) => false,
-        };
-        if alive {
-            CallbackProgression::Stop
-        } else {
-            CallbackProgression::Continue
-        }
-    });
-    // If the list cannot be read, trust the server count.
-    alive || listed.is_err()
 }
 
 fn check_reply(request_id: u64, reply: &CommandReply) -> Result<CommandReply, ClientError> {

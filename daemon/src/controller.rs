@@ -17,7 +17,7 @@
 use mimic_shm_types::{
     AbortReason, Command, CommandReply, CommandRequest, FaultCode, GoalEvent, GoalEventKind,
     GoalSpace, Header, Joints, LimitSet, LinkSample, MAX_WAYPOINTS, Mode, NUM_JOINTS, RejectReason,
-    StateSample, ValidGoal, goal::Rejection,
+    Rejection, StateSample, ValidGoal,
 };
 use mimic_sim::{EePlane, JointLimits, Kinematics};
 

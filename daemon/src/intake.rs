@@ -22,7 +22,7 @@
 //! saw it and its reply, whose `cycle` is the cycle the command took effect
 //! (or was rejected) at. Allocation-free after [`Intake::new`].
 
-use mimic_shm_types::goal::Rejection;
+use mimic_shm_types::Rejection;
 use mimic_shm_types::scene::MAX_OBSTACLES;
 use mimic_shm_types::{
     Command, CommandKind, CommandRecord, CommandReply, CommandRequest, Header, Obstacle,

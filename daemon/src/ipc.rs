@@ -36,7 +36,6 @@ use iceoryx2::node::{CleanupState, NodeView};
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
-use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
@@ -49,25 +48,16 @@ use iceoryx2::service::builder::request_response::{
 use iceoryx2::service::port_factory::request_response;
 use iceoryx2::service::port_factory::server::ServerCreateError;
 use mimic_shm_types::services::{self, check_prefix};
+
+pub use crate::ipc_setup::{IpcError, JournalPolicy, STALL_PENALTY};
+use crate::names::{
+    DAEMON_NODE_NAME, WAKE_DAEMON_GONE, WAKE_GOAL_EVENT, WAKE_MAX_EVENT_ID, WAKE_REPLY, node_name,
+    service_name,
+};
 use mimic_shm_types::{
     CommandRecord, CommandReply, CommandRequest, ConfigSample, GoalEvent, SceneSample, StateSample,
 };
 
-/// Name of the daemon's iceoryx2 node (clients use [`CLIENT_NODE_NAME`]).
-pub const DAEMON_NODE_NAME: &str = "mimicd";
-/// Name of a client's iceoryx2 node.
-pub const CLIENT_NODE_NAME: &str = "mimic-client";
-
-/// Event id notified on `<p>/wake` after a goal event was published.
-pub const WAKE_GOAL_EVENT: EventId = EventId::new(1);
-/// Event id notified on `<p>/wake` after command replies were sent.
-pub const WAKE_REPLY: EventId = EventId::new(2);
-/// Event id iceoryx2 notifies on `<p>/wake` when the daemon's notifier is dropped
-/// (clean exit) or its dead node is cleaned up (crash).
-pub const WAKE_DAEMON_GONE: EventId = EventId::new(3);
-
-/// Largest event id used on `<p>/wake`.
-const WAKE_MAX_EVENT_ID: usize = 3;
 /// Borrowed samples per subscriber: a client holds at most one at a time.
 const SUBSCRIBER_BORROWED: usize = 2;
 /// Requests one client may have outstanding at once (scheduled commands wait
@@ -75,63 +65,6 @@ const SUBSCRIBER_BORROWED: usize = 2;
 pub const MAX_ACTIVE_REQUESTS_PER_CLIENT: usize = 8;
 /// How long a cleanup waits for another process that is cleaning the same dead node.
 const CLEANUP_WAIT: Duration = Duration::from_millis(500);
-
-/// What a journal (or camera) publisher does when a subscriber's buffer is full.
-///
-/// The journal services never overflow: a recorder sees every sample or a gap in
-/// the cycle numbers, never a silently replaced one. Under the virtual clock the
-/// publisher waits for the subscriber (up to `hold`; simulated time is not real
-/// time, so a recorder slows the daemon down rather than losing data); under the
-/// real-time clock it never waits and the slow subscriber loses the sample. A
-/// subscriber that made the publisher wait a whole `hold` (it is stuck or dead)
-/// loses samples without waiting for [`STALL_PENALTY`], then gets another chance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct JournalPolicy {
-    /// Longest wait for one subscriber and sample; `None`: never wait.
-    pub hold: Option<Duration>,
-}
-
-/// How long a subscriber that stalled a whole hold is skipped without waiting.
-pub const STALL_PENALTY: Duration = Duration::from_secs(5);
-/// Sleep between delivery retries while holding.
-const HOLD_RETRY_SLEEP: Duration = Duration::from_micros(50);
-
-impl JournalPolicy {
-    /// The policy for the virtual clock: wait up to 2 s.
-    pub const VIRTUAL: JournalPolicy = JournalPolicy {
-        hold: Some(Duration::from_secs(2)),
-    };
-    /// The policy for the real-time clock: never wait.
-    pub const REALTIME: JournalPolicy = JournalPolicy { hold: None };
-
-    /// The iceoryx2 back-pressure handler for this policy.
-    pub fn handler(self) -> impl Fn(&BackpressureInfo) -> BackpressureAction + Send + 'static {
-        let stalled: std::sync::Mutex<Option<(u128, std::time::Instant)>> =
-            std::sync::Mutex::new(None);
-        move |info: &BackpressureInfo| {
-            let Some(hold) = self.hold else {
-                return BackpressureAction::DiscardData;
-            };
-            let now = std::time::Instant::now();
-            let Ok(mut stalled) = stalled.lock() else {
-                return BackpressureAction::DiscardData;
-            };
-            if let Some((port, until)) = *stalled
-                && port == info.receiver_port_id
-                && now < until
-            {
-                return BackpressureAction::DiscardData;
-            }
-            if info.elapsed_time >= hold {
-                *stalled = Some((info.receiver_port_id, now + STALL_PENALTY));
-                return BackpressureAction::DiscardData;
-            }
-            drop(stalled);
-            std::thread::sleep(HOLD_RETRY_SLEEP);
-            BackpressureAction::Retry
-        }
-    }
-}
 
 /// Sizes of the daemon's services. The first daemon on a prefix fixes them; a
 /// restarted daemon must use the same values while clients keep the services alive.
@@ -178,71 +111,6 @@ impl PortConfig {
     fn max_nodes(&self) -> usize {
         self.max_clients.max(self.max_subscribers) + 2
     }
-}
-
-/// Setup failures of [`DaemonPorts::open`].
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum IpcError {
-    /// The prefix is not a valid service prefix.
-    #[error("invalid prefix '{prefix}': {reason}")]
-    BadPrefix {
-        /// The offending prefix.
-        prefix: String,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
-    /// The iceoryx2 node could not be created.
-    #[error(
-        "could not create the iceoryx2 node '{node}': {cause:?} (check that /tmp/iceoryx2 and /dev/shm are writable by this user)"
-    )]
-    Node {
-        /// Node name.
-        node: &'static str,
-        /// iceoryx2's reason.
-        cause: iceoryx2::node::NodeCreationFailure,
-    },
-    /// Another live daemon already serves this prefix.
-    #[error(
-        "another mimicd{pid} is already running with prefix '{prefix}': stop it, or start this one with a different --prefix",
-        pid = match .pid { Some(p) => format!(" (pid {p})"), None => String::new() }
-    )]
-    PrefixInUse {
-        /// The prefix.
-        prefix: String,
-        /// Process id of the other daemon, if it could be read.
-        pid: Option<i32>,
-    },
-    /// A service exists with a layout or settings this daemon cannot use.
-    #[error(
-        "service '{service}' exists but is incompatible ({cause}); it was created by a different mimic version or port configuration: stop every mimic process using prefix '{prefix}' (or run `iox2 service list`) and start again, or use another --prefix"
-    )]
-    Incompatible {
-        /// The service name.
-        service: String,
-        /// The prefix.
-        prefix: String,
-        /// iceoryx2's reason.
-        cause: String,
-    },
-    /// A service could not be opened or created.
-    #[error("could not open or create service '{service}': {cause}")]
-    Service {
-        /// The service name.
-        service: String,
-        /// iceoryx2's reason and a hint.
-        cause: String,
-    },
-    /// A port could not be created on a service.
-    #[error("could not create the {port} port of service '{service}': {cause}")]
-    Port {
-        /// The service name.
-        service: String,
-        /// Which port.
-        port: &'static str,
-        /// iceoryx2's reason.
-        cause: String,
-    },
 }
 
 /// The last failure of a per-cycle operation. `Copy`, allocation-free.
@@ -327,22 +195,6 @@ pub struct DaemonPorts {
     prefix: String,
     // Declared last: dropped after every port.
     node: Node<ipc::Service>,
-}
-
-/// Builds `<prefix>/<service>` as an iceoryx2 service name.
-pub(crate) fn service_name(prefix: &str, service: &str) -> Result<(String, ServiceName), String> {
-    let text = services::name(prefix, service);
-    match ServiceName::new(&text) {
-        Ok(name) => Ok((text, name)),
-        Err(e) => Err(format!(
-            "'{text}' is not a valid iceoryx2 service name: {e:?}"
-        )),
-    }
-}
-
-/// The iceoryx2 node name `name` (a compile-time constant of this module).
-pub(crate) fn node_name(name: &'static str) -> Result<NodeName, String> {
-    NodeName::new(name).map_err(|e| format!("'{name}' is not a valid node name: {e:?}"))
 }
 
 /// Process id of a live daemon node registered with `<prefix>/command`, found

@@ -355,7 +355,7 @@ fn ipc_thread(config: &DaemonConfig, bridge: &Bridge, ready: Sender<Result<(), I
     }
     // Requests the loop never took: say so instead of leaving clients waiting.
     for (_, command) in pending.drain(..) {
-        let rejection = mimic_shm_types::goal::Rejection::new(RejectReason::ShuttingDown);
+        let rejection = mimic_shm_types::Rejection::new(RejectReason::ShuttingDown);
         let reply = CommandReply::rejected(command.payload().request_id, rejection, 0);
         ports.reply(command, &reply);
     }

@@ -13,8 +13,9 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use mimic_shm_types::services;
 use mimic_shm_types::{CommandRecord, FrameHeader, GoalEvent, StateSample};
 
-use crate::client::{ClientError, CommandService, daemon_serves};
-use crate::ipc::{CLIENT_NODE_NAME, node_name, service_name};
+use crate::client_error::ClientError;
+use crate::liveness::{CommandService, daemon_serves};
+use crate::names::{CLIENT_NODE_NAME, node_name, service_name};
 
 /// Longest single sleep while polling.
 const POLL: Duration = Duration::from_millis(1);

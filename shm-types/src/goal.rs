@@ -1,7 +1,7 @@
 //! Motion goals: waypoints with a duration, or DCT coefficients per axis, in
 //! joint space or in the end-effector plane.
 
-use crate::command::RejectReason;
+use crate::reject::{RejectReason, Rejection};
 use crate::{
     Joints, MAX_DCT_COEFFS, MAX_DURATION_S, MAX_JOINT_RAD, MAX_PLANE_COORD_M, MAX_WAYPOINTS,
     NUM_JOINTS, dct, wire_enum,
@@ -156,50 +156,6 @@ impl MotionGoal {
         })
     }
 }
-
-/// Why a payload was rejected, and where in it (waypoint or joint index).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Rejection {
-    /// The reason.
-    pub reason: RejectReason,
-    /// Index of the offending waypoint, coefficient or joint, if there is one.
-    pub index: Option<u32>,
-}
-
-impl Rejection {
-    /// A rejection without a position.
-    pub const fn new(reason: RejectReason) -> Self {
-        Rejection {
-            reason,
-            index: None,
-        }
-    }
-
-    /// A rejection at waypoint, coefficient or joint `index`.
-    pub const fn at(reason: RejectReason, index: usize) -> Self {
-        Rejection {
-            reason,
-            index: Some(index as u32),
-        }
-    }
-}
-
-impl From<RejectReason> for Rejection {
-    fn from(reason: RejectReason) -> Self {
-        Rejection::new(reason)
-    }
-}
-
-impl core::fmt::Display for Rejection {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self.index {
-            Some(i) => write!(f, "{} (at index {i})", self.reason.describe()),
-            None => f.write_str(self.reason.describe()),
-        }
-    }
-}
-
-impl std::error::Error for Rejection {}
 
 /// A goal whose every field has been checked.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -34,16 +34,18 @@ pub mod dct;
 pub mod event;
 pub mod goal;
 pub mod journal;
+pub mod reject;
 pub mod scene;
 pub mod services;
 pub mod state;
 pub mod udp;
 
 pub use camera::{FrameFormat, FrameHeader, PointStatus};
-pub use command::{Command, CommandKind, CommandReply, CommandRequest, RejectReason, ReplyStatus};
+pub use command::{Command, CommandKind, CommandReply, CommandRequest, ReplyStatus};
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
 pub use journal::{CommandRecord, ConfigSample};
+pub use reject::{RejectReason, Rejection};
 pub use scene::{MAX_OBSTACLES, Obstacle, SceneSample};
 pub use state::{BackendCode, FaultCode, LimitSet, LinkSample, LinkState, Mode, StateSample};
 

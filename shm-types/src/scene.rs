@@ -1,8 +1,7 @@
 //! The workspace scene: obstacles on the table, the workspace corners and the
 //! marker above the gripper, as `mimicd` publishes it on `<prefix>/scene`.
 
-use crate::command::RejectReason;
-use crate::goal::Rejection;
+use crate::reject::{RejectReason, Rejection};
 use crate::{Header, MAX_PLANE_COORD_M};
 use iceoryx2::prelude::ZeroCopySend;
 

@@ -42,7 +42,7 @@ use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
 
 use mimic_daemon::client::ClientError;
-use mimic_shm_types::goal::Rejection;
+use mimic_shm_types::Rejection;
 
 mod audit;
 mod binary;

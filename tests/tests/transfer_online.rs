@@ -12,8 +12,8 @@
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use mimic_learner::transfer::offline::OBSTACLE_HEIGHT_M;
 use mimic_learner::transfer::online::OnlineOptions;
+use mimic_learner::transfer::robot::OBSTACLE_HEIGHT_M;
 use mimic_learner::transfer::{
     OfflineRobot, OnlineRobot, RobotError, TableObstacle, TrajectorySpec, TrialOutcome, TrialRobot,
 };

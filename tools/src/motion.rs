@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use anyhow::Context;
-use mimic_shm_types::goal::Rejection;
+use mimic_shm_types::Rejection;
 use mimic_shm_types::{AbortReason, CommandKind, CommandRequest, GoalEventKind};
 
 use crate::cli::{MoveArgs, SimpleArgs};

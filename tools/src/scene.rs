@@ -1,6 +1,6 @@
 //! `mimic scene`: list the workspace scene, add and remove obstacles.
 
-use mimic_shm_types::goal::Rejection;
+use mimic_shm_types::Rejection;
 use mimic_shm_types::{CommandKind, CommandRequest, RejectReason, SceneSample};
 
 use crate::cli::{AddObstacleArgs, RemoveObstacleArgs, SceneListArgs};

@@ -71,16 +71,13 @@ use mimic_sim::{
 };
 
 use super::robot::{
-    RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, fence_refusal, transit_via,
+    APPROACH_KEEP_M, OBSTACLE_HEIGHT_M, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth,
+    fence_refusal, transit_via,
 };
 use super::{Observation, TrajectorySpec};
 
 /// Reference samples checked for reach per way point segment.
 const SAMPLES_PER_SEGMENT: usize = 4;
-/// Height of obstacles the offline robot places by default, metres (the
-/// daemon's default for a scene command without a height is the same kind of
-/// short cylinder); see [`CellConditions::obstacle_height_m`].
-pub const OBSTACLE_HEIGHT_M: f64 = 0.12;
 /// Control cycles per trial used to advance the camera's noise stream (the
 /// noise is seeded by cycle, so repeated trials see fresh noise).
 const CYCLES_PER_TRIAL: u64 = 4000;
@@ -205,9 +202,6 @@ struct LastTrial {
     /// Joints at the first way point (the approach's end).
     start: Joints,
 }
-
-/// The approach keeps the tool this far from an obstacle, metres.
-pub const APPROACH_KEEP_M: f64 = 0.01;
 
 /// `mimic-sim` in-process with the fast camera.
 #[derive(Debug, Clone)]
@@ -686,7 +680,7 @@ fn goal_time(path: &ReferencePath, u: f64) -> f64 {
     if u >= 0.5 * b && u <= spline - 0.5 * b {
         return u + 0.5 * b;
     }
-    super::online::goal_time_at(path, u)
+    super::robot::goal_time_at(path, u)
 }
 
 /// The cubic Hermite segment from `(p0, m0)` to `(p1, m1)` over `h` seconds,

@@ -80,16 +80,16 @@ use mimic_daemon::client::{Client, ClientError};
 use mimic_daemon::config::{BackendKind, DaemonConfig};
 use mimic_daemon::reference::ReferencePath;
 use mimic_daemon::streams::{CameraSubscriber, Frame};
-use mimic_shm_types::goal::Rejection;
+use mimic_shm_types::Rejection;
 use mimic_shm_types::{
     AbortReason, CommandReply, CommandRequest, FaultCode, FrameFormat, FrameHeader, GoalEvent,
     GoalEventKind, GoalSpace, Joints, Mode, PointStatus, RejectReason, StateSample,
 };
 use mimic_sim::{Camera, CameraMode, Scene};
 
-use super::offline::OBSTACLE_HEIGHT_M;
 use super::robot::{
-    RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth, fence_refusal, transit_via,
+    APPROACH_KEEP_M, OBSTACLE_HEIGHT_M, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth,
+    fence_refusal, goal_time_at, transit_via,
 };
 use super::{Observation, TrajectorySpec};
 use crate::perception::{
@@ -880,7 +880,7 @@ impl TrialRobot for OnlineRobot {
 
     fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError> {
         let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
-        let keep = self.config.scene.tool.radius + super::offline::APPROACH_KEEP_M;
+        let keep = self.config.scene.tool.radius + APPROACH_KEEP_M;
         let workspace = self.config.scene.workspace;
         let mut via = from
             .and_then(|f| {
@@ -927,7 +927,7 @@ impl TrialRobot for OnlineRobot {
         // the tool near (the move back to the start cuts through the
         // obstacle the trajectory itself goes round), as the offline robot's.
         let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
-        let keep = self.config.scene.tool.radius + super::offline::APPROACH_KEEP_M;
+        let keep = self.config.scene.tool.radius + APPROACH_KEEP_M;
         let workspace = self.config.scene.workspace;
         let mut via = from
             .and_then(|f| {
@@ -1241,21 +1241,6 @@ pub fn goal_coefficients(spec: &TrajectorySpec, theta: &[f64]) -> [Vec<f64>; 2] 
         c
     };
     [axis(0), axis(1)]
-}
-
-/// The goal time at which `path` passes spline time `u` (bisection of the
-/// monotone [`ReferencePath::spline_time`]), seconds.
-pub fn goal_time_at(path: &ReferencePath, u: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, path.duration());
-    for _ in 0..64 {
-        let mid = 0.5 * (lo + hi);
-        if path.spline_time(mid) < u {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// The marker at (fractional) `cycle`, linearly interpolated between the two

@@ -9,6 +9,7 @@
 //! flange pose.
 
 use super::TrajectorySpec;
+use mimic_daemon::reference::ReferencePath;
 
 /// Where the camera saw the marker along one executed trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,6 +44,30 @@ pub enum TrialOutcome {
         /// The 0-based way point, when the refusal names one.
         waypoint: Option<usize>,
     },
+}
+
+/// Height of the obstacles a robot places by default, metres (the daemon's
+/// default for a scene command without a height is the same kind of short
+/// cylinder); see
+/// [`CellConditions::obstacle_height_m`](super::offline::CellConditions::obstacle_height_m).
+pub const OBSTACLE_HEIGHT_M: f64 = 0.12;
+
+/// An approach keeps the tool this far from an obstacle, metres.
+pub const APPROACH_KEEP_M: f64 = 0.01;
+
+/// The goal time at which `path` passes spline time `u` (bisection of the
+/// monotone [`ReferencePath::spline_time`]), seconds.
+pub fn goal_time_at(path: &ReferencePath, u: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, path.duration());
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if path.spline_time(mid) < u {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// How far outside the workspace a trial's way point may lie, metres: a

@@ -339,8 +339,8 @@ mod tests {
     use super::super::{RecordingWriter, encode_png};
     use super::*;
     use crate::testutil::TempPath;
+    use mimic_shm_types::Rejection;
     use mimic_shm_types::command::CommandReply;
-    use mimic_shm_types::goal::Rejection;
     use mimic_shm_types::{
         AbortReason, CommandKind, CommandRequest, FaultCode, GoalEventKind, GoalSpace, Header,
         Mode, Obstacle, RejectReason,
