@@ -8,7 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mimic_learner::synth::table::TableObstacleOptions;
+use mimic_human::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, RunOptions};
 use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::offline::CellConditions;

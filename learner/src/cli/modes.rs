@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{Context, anyhow};
-use mimic_learner::model::HumanModel;
+use mimic_human::model::HumanModel;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};

@@ -10,15 +10,11 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-use mimic_learner::demos::{
-    self, ConstraintTable, DemoSet, PointDemo, ReadOptions, SegmentOptions,
-};
-use mimic_learner::human::{Components, ShapeOptions};
-use mimic_learner::model::eval::{self, CvReport};
-use mimic_learner::model::{
-    Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Trajectory,
-};
-use mimic_learner::synth::{self, MovementClass, SynthOptions};
+use mimic_human::demos::{self, ConstraintTable, DemoSet, PointDemo, ReadOptions, SegmentOptions};
+use mimic_human::human::{Components, ShapeOptions};
+use mimic_human::model::eval::{self, CvReport};
+use mimic_human::model::{Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Trajectory};
+use mimic_human::synth::{self, MovementClass, SynthOptions};
 use nalgebra::Vector3;
 
 use crate::args::{

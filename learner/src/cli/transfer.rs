@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use clap::Args;
-use mimic_learner::synth::table::TableObstacleOptions;
+use mimic_human::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOptions, TransferError};
 use mimic_learner::transfer::human::{CsvUnit, HumanSource};
 use mimic_learner::transfer::human::{

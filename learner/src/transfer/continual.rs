@@ -1160,10 +1160,10 @@ fn summarise(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::table::TableObstacleOptions;
     use crate::transfer::OfflineRobot;
     use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
     use crate::transfer::scenario::obstacle_series;
+    use mimic_human::synth::table::TableObstacleOptions;
 
     fn scenario(count: usize) -> Scenario {
         let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");
@@ -1242,8 +1242,9 @@ mod tests {
     }
 
     /// A human model of spread endpoints (300 SYNTHETIC demos), fitted once.
-    fn spread_model() -> &'static crate::model::HumanModel {
-        static MODEL: std::sync::OnceLock<crate::model::HumanModel> = std::sync::OnceLock::new();
+    fn spread_model() -> &'static mimic_human::model::HumanModel {
+        static MODEL: std::sync::OnceLock<mimic_human::model::HumanModel> =
+            std::sync::OnceLock::new();
         MODEL.get_or_init(|| {
             let camera =
                 mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");

@@ -385,7 +385,7 @@ impl Learner for JacobianLearner {
                     let scale = (-best_reward).max(1.0) / 300.0 * config.random_scale;
                     best_theta
                         .iter()
-                        .map(|t| t + scale * crate::synth::gauss(rng))
+                        .map(|t| t + scale * mimic_human::synth::gauss(rng))
                         .collect()
                 }
             };

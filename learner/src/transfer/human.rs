@@ -72,7 +72,7 @@
 //!
 //! # Synthetic image demos
 //! Where no human was filmed, [`image_demos`] films the SYNTHETIC table-plane
-//! demos of [`crate::synth::table`] with the simulator's camera: every point
+//! demos of [`mimic_human::synth::table`] with the simulator's camera: every point
 //! `(x, y)` at the marker plane height `plane_z` is projected by
 //! [`Camera::project`], and the obstacle `obstacle_x, obstacle_y, obstacle_r`
 //! (metres) becomes the circle that approximates its outline at the marker
@@ -101,14 +101,16 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::reward::{ImageCircle, ImageTask, point_polyline_distance};
-use crate::demos::{self, ConstraintTable, DemoError, DemoSet, Location, PointDemo, ReadOptions};
-use crate::human::ShapeOptions;
-use crate::model::{
+use crate::perception::FourCornerMap;
+use mimic_human::demos::{
+    self, ConstraintTable, DemoError, DemoSet, Location, PointDemo, ReadOptions,
+};
+use mimic_human::human::ShapeOptions;
+use mimic_human::model::{
     DemoKind, Endpoints, FitOptions, GenerateRequest, HumanModel, ModelError, Trajectory,
 };
-use crate::perception::FourCornerMap;
-use crate::synth::SynthError;
-use crate::synth::table::{self, Across, TableObstacleOptions};
+use mimic_human::synth::SynthError;
+use mimic_human::synth::table::{self, Across, TableObstacleOptions};
 
 /// The constraint names of an image model, in order: the obstacle relative to
 /// the start → end line in the image (see the

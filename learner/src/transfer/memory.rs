@@ -23,8 +23,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dcs::{Dcs, DcsConfig, OutputMode};
 use crate::perception::FourCornerMap;
+use mimic_human::dcs::{Dcs, DcsConfig, OutputMode};
 
 use super::TrajectorySpec;
 use super::reward::RewardConfig;

@@ -156,7 +156,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::dcs::{Dcs, DcsConfig, InputScaling};
+use mimic_human::dcs::{Dcs, DcsConfig, InputScaling};
 
 use super::robot::{RobotError, TrialRobot};
 use super::search::{Context, Evaluator, Learner, TreeNode, robot_error};
@@ -277,11 +277,11 @@ impl QLearnConfig {
                 self.discount
             ));
         }
-        if !(2..=crate::dcs::MAX_UNITS).contains(&self.max_q_units) {
+        if !(2..=mimic_human::dcs::MAX_UNITS).contains(&self.max_q_units) {
             return Err(format!(
                 "qlearn.max_q_units = {} is not in 2..={}",
                 self.max_q_units,
-                crate::dcs::MAX_UNITS
+                mimic_human::dcs::MAX_UNITS
             ));
         }
         Ok(())
@@ -593,7 +593,7 @@ impl Learner for TreeQLearner {
             // edge of Θ and is updated with its observed reward.
             for _ in 0..self.config.actions_per_step {
                 let action: Vec<f64> = (0..start.len())
-                    .map(|_| sigma * crate::synth::gauss(rng))
+                    .map(|_| sigma * mimic_human::synth::gauss(rng))
                     .collect();
                 let theta: Vec<f64> = nodes[current]
                     .theta
@@ -929,13 +929,13 @@ mod obstacle_tests {
     use rand::SeedableRng;
 
     use super::*;
-    use crate::synth::table::TableObstacleOptions;
     use crate::transfer::OfflineRobot;
     use crate::transfer::continual::{Mode, RunOptions, calibrate, image_task, run};
     use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
     use crate::transfer::reward::ImageTask;
     use crate::transfer::scenario::{Scenario, obstacle_series};
     use crate::transfer::search::{SolveResult, solve};
+    use mimic_human::synth::table::TableObstacleOptions;
 
     fn scenario(count: usize) -> Scenario {
         let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");

@@ -443,7 +443,7 @@ impl Scenario {
 /// and has at least 3 distinct points (a shape to imitate, with a start and
 /// an end that differ).
 fn check_csv_demo(
-    demos: &[crate::demos::PointDemo],
+    demos: &[mimic_human::demos::PointDemo],
     index: Option<usize>,
     file: &str,
 ) -> Result<(), String> {
@@ -517,13 +517,13 @@ fn guess_unit(path: &Path) -> CsvUnit {
 }
 
 /// The obstacle series of the demo and the evaluation: `count` constraints
-/// from [`NOMINAL_START`](crate::synth::table::NOMINAL_START) to
-/// [`NOMINAL_END`](crate::synth::table::NOMINAL_END) around obstacles of
+/// from [`NOMINAL_START`](mimic_human::synth::table::NOMINAL_START) to
+/// [`NOMINAL_END`](mimic_human::synth::table::NOMINAL_END) around obstacles of
 /// growing radius (0.025 to 0.065 m) whose centre moves along and across the
 /// line, all inside the synthetic demonstrations' range, in an order in which
 /// neighbours are close (as the paper's human network presents them).
 pub fn obstacle_series(count: usize) -> Vec<Constraint> {
-    use crate::synth::table::{NOMINAL_END, NOMINAL_START};
+    use mimic_human::synth::table::{NOMINAL_END, NOMINAL_START};
     (0..count)
         .map(|k| {
             let s = if count > 1 {
@@ -561,7 +561,7 @@ pub fn obstacle_series(count: usize) -> Vec<Constraint> {
 impl Scenario {
     /// A scenario of `constraints` whose human trajectories all come from
     /// `model` (source 0), with default settings otherwise.
-    pub fn with_model(model: crate::model::HumanModel, constraints: Vec<Constraint>) -> Self {
+    pub fn with_model(model: mimic_human::model::HumanModel, constraints: Vec<Constraint>) -> Self {
         Self::with_sources(vec![HumanSource::Model(Box::new(model))], constraints)
     }
 

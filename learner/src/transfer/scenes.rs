@@ -273,7 +273,7 @@ pub fn shape_set(
     workspace: &Workspace,
     count: usize,
     min_length_m: f64,
-) -> Result<(Vec<Constraint>, Vec<crate::demos::PointDemo>), SceneSetError> {
+) -> Result<(Vec<Constraint>, Vec<mimic_human::demos::PointDemo>), SceneSetError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5A_A9E5);
     let xs = workspace.corners.map(|p| p[0]);
     let ys = workspace.corners.map(|p| p[1]);
@@ -313,7 +313,7 @@ pub fn shape_set(
             continue;
         }
         let id = format!("shape-{}-{k}", SHAPES[k % SHAPES.len()]);
-        demos.push(crate::demos::PointDemo {
+        demos.push(mimic_human::demos::PointDemo {
             id: id.clone(),
             dim: 2,
             t: (0..samples)

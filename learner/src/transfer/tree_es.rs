@@ -37,7 +37,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::dcs::{Dcs, DcsConfig};
+use mimic_human::dcs::{Dcs, DcsConfig};
 
 use super::robot::{RobotError, TrialRobot};
 use super::search::{Context, Evaluator, Learner, SearchStop, TreeNode, robot_error};
@@ -134,11 +134,11 @@ impl TreeEsConfig {
                 return Err(format!("tree_es.{name} = {v} is not in [0, 1]"));
             }
         }
-        if !(2..=crate::dcs::MAX_UNITS).contains(&self.max_q_units) {
+        if !(2..=mimic_human::dcs::MAX_UNITS).contains(&self.max_q_units) {
             return Err(format!(
                 "tree_es.max_q_units = {} is not in 2..={}",
                 self.max_q_units,
-                crate::dcs::MAX_UNITS
+                mimic_human::dcs::MAX_UNITS
             ));
         }
         Ok(())
@@ -457,7 +457,7 @@ impl ActionShape {
     }
 
     fn sample(&self, step: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
-        let z = nalgebra::DVector::from_fn(self.c.nrows(), |_, _| crate::synth::gauss(rng));
+        let z = nalgebra::DVector::from_fn(self.c.nrows(), |_, _| mimic_human::synth::gauss(rng));
         (&self.a * z).iter().map(|v| step * v).collect()
     }
 
@@ -608,13 +608,13 @@ mod obstacle_tests {
     use rand::SeedableRng;
 
     use super::*;
-    use crate::synth::table::TableObstacleOptions;
     use crate::transfer::OfflineRobot;
     use crate::transfer::continual::{Mode, RunOptions, calibrate, image_task, run};
     use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
     use crate::transfer::reward::ImageTask;
     use crate::transfer::scenario::{Scenario, obstacle_series};
     use crate::transfer::search::{SolveResult, solve};
+    use mimic_human::synth::table::TableObstacleOptions;
 
     fn scenario(count: usize) -> Scenario {
         let camera = mimic_sim::Camera::new(&mimic_sim::CameraConfig::default()).expect("camera");

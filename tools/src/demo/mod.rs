@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, anyhow};
 use mimic_daemon::client::Client;
 use mimic_daemon::config::DaemonConfig;
-use mimic_learner::model::HumanModel;
+use mimic_human::model::HumanModel;
 use mimic_learner::transfer::continual::{self, Mode, Outcome, Progress, RunOptions};
 use mimic_learner::transfer::human::{
     ImageFitOptions, spread_table_options, synthetic_image_model,

@@ -1,15 +1,15 @@
 //! The human model: fit time for 100 and 350 demos (synthetic free reaches,
 //! 50 samples, the default training-only DCS search) and the time to generate
-//! one trajectory. `cargo bench -p mimic-learner --bench model`.
+//! one trajectory. `cargo bench -p mimic-human --bench model`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mimic_learner::demos::DemoSet;
-use mimic_learner::model::{FitOptions, GenerateRequest, HumanModel};
-use mimic_learner::synth::{self, MovementClass, SynthOptions};
+use mimic_human::demos::DemoSet;
+use mimic_human::model::{FitOptions, GenerateRequest, HumanModel};
+use mimic_human::synth::{self, MovementClass, SynthOptions};
 
 fn set(count: usize) -> synth::SynthSet {
     synth::generate(&SynthOptions {

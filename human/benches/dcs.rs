@@ -1,12 +1,12 @@
 //! Cost of the Dynamic Cell Structure: batch fits of the paper's sizes (2-D
 //! constraints → 20 PCA-like coefficients, 100 and 350 samples; §2.5 used 100
 //! and 280 + 70), one prediction, one online step and one remembered insertion.
-//! Run with `cargo bench -p mimic-learner --bench dcs`; the results are written
+//! Run with `cargo bench -p mimic-human --bench dcs`; the results are written
 //! down in the docs of the `dcs` module, never asserted in a test.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use mimic_learner::dcs::{Dcs, DcsConfig, OutputMode, fit};
+use mimic_human::dcs::{Dcs, DcsConfig, OutputMode, fit};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;

@@ -10,8 +10,9 @@
 //!   ([`Dcs::train_one`], [`Dcs::insert`]), prediction ([`Dcs::predict`],
 //!   [`Dcs::predict_with_support`]), graph inspection ([`Dcs::edges`],
 //!   [`Dcs::is_connected`]).
-//! - [`fit`](mod@fit): batch training ([`fit()`], [`FitReport`]) and the
-//!   leave-one-out choice of smoothing ([`choose_smoothing`]).
+//! - [`fit`](mod@fit): batch training ([`fit()`]) and the leave-one-out choice
+//!   of smoothing ([`choose_smoothing`]).
+//! - [`report`]: [`FitReport`], how a batch fit went, kept by the network.
 //! - [`scaling`]: [`InputScaling`], the per-dimension input normalisation stored
 //!   with the network.
 //!
@@ -89,7 +90,7 @@
 //! |A(x)| · input_dim · output_dim)`, no allocation for inputs of up to 64
 //! dimensions ([`Dcs::predict_into`]). A training step also recomputes the
 //! widths of the winner's 2-hop neighbourhood and, when a connection is pruned,
-//! searches the graph. Measured (`cargo bench -p mimic-learner --bench dcs`,
+//! searches the graph. Measured (`cargo bench -p mimic-human --bench dcs`,
 //! release, two runs on a busy two-core machine), 2-D constraints → 20
 //! coefficients, default configuration:
 //!
@@ -105,7 +106,7 @@
 //! ([`Dcs::insert`], local linear): 35 µs.
 //!
 //! ```
-//! use mimic_learner::dcs::{fit, Dcs, DcsConfig};
+//! use mimic_human::dcs::{fit, Dcs, DcsConfig};
 //!
 //! // y = sin(2 pi x) on [0, 1].
 //! let xs: Vec<[f64; 1]> = (0..100).map(|i| [f64::from(i) / 99.0]).collect();
@@ -121,23 +122,23 @@
 //! memory.insert(&[1.0], &[0.0, 1.0])?;
 //! let back = memory.predict(&[0.0])?;
 //! assert!((back[0] - 1.0).abs() < 1e-4 && back[1].abs() < 1e-4, "{back:?}");
-//! # Ok::<(), mimic_learner::dcs::DcsError>(())
+//! # Ok::<(), mimic_human::dcs::DcsError>(())
 //! ```
 
 pub mod config;
 pub mod fit;
 pub mod network;
+pub mod report;
 pub mod scaling;
 
 #[cfg(test)]
 mod tests;
 
 pub use config::{DcsConfig, DcsError, ErrorTarget, MAX_NEAREST, MAX_UNITS, OutputMode, Support};
-pub use fit::{
-    FitReport, Smoothing, SmoothingChoice, SmoothingScore, StopReason, choose_smoothing, fit,
-};
+pub use fit::{Smoothing, SmoothingChoice, SmoothingScore, choose_smoothing, fit};
 pub use network::{
     Contribution, DCS_FORMAT_VERSION, Dcs, Edge, Inserted, Link, MAX_SOLVE_UNKNOWNS, Prediction,
     Unit,
 };
+pub use report::{FitReport, StopReason};
 pub use scaling::InputScaling;

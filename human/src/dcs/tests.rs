@@ -1026,7 +1026,7 @@ proptest! {
     }
 }
 
-/// Prints the measurements quoted in the docs (`cargo test -p mimic-learner
+/// Prints the measurements quoted in the docs (`cargo test -p mimic-human
 /// --lib dcs::tests::measurements -- --ignored --nocapture`): held-out RMS and
 /// units over five data sets and seeds.
 #[test]

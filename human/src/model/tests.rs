@@ -344,7 +344,7 @@ fn grasp_errors_on_a_hand_made_case() {
     assert_eq!(grasp_errors(&actual, &actual, &joints), Some((0.0, 0.0)));
 }
 
-/// Measurements for EVALUATION.md (slow): `cargo test -p mimic-learner --release
+/// Measurements for EVALUATION.md (slow): `cargo test -p mimic-human --release
 /// model::tests::timing -- --ignored --nocapture`.
 #[test]
 #[ignore = "measurement"]

@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::config::{DcsConfig, DcsError, MAX_NEAREST, OutputMode, Support};
-use super::fit::FitReport;
+use super::report::FitReport;
 use super::scaling::InputScaling;
 
 /// Version of the serialised form of a [`Dcs`]; a stored network of another

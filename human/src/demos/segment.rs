@@ -747,7 +747,7 @@ mod tests {
     }
 
     /// The real reaches of `data/human-arm/` (outside the repository, so not
-    /// run by default): `cargo test -p mimic-learner real_reaches -- --ignored
+    /// run by default): `cargo test -p mimic-human real_reaches -- --ignored
     /// --nocapture` prints the report.
     #[test]
     #[ignore = "reads ../shared/data/human-arm/human1.csv beside the repository"]

@@ -26,8 +26,8 @@
 //! is random: the same input gives the same output.
 //!
 //! ```
-//! use mimic_learner::human::{Components, Shape, ShapeModel, ShapeOptions};
-//! use mimic_learner::synth::{MovementClass, SynthOptions, generate};
+//! use mimic_human::human::{Components, Shape, ShapeModel, ShapeOptions};
+//! use mimic_human::synth::{MovementClass, SynthOptions, generate};
 //!
 //! // 30 synthetic (not recorded) reaches of a shoulder-elbow-wrist chain.
 //! let set = generate(&SynthOptions { class: MovementClass::Free, count: 30, ..SynthOptions::default() })?;

@@ -284,8 +284,9 @@ impl SynthOptions {
     }
 }
 
-/// A standard normal sample (Box–Muller).
-pub(crate) fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+/// A standard normal sample (Box–Muller). Public for the transfer learner's
+/// searches (`mimic-learner`), which draw their perturbations with it.
+pub fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     let u1 = 1.0 - rng.random::<f64>();
     let u2 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()

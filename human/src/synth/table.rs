@@ -60,7 +60,7 @@
 //! offset, so `f ≥ 0` (e.g. `[0, 0.6]`) gives demos of obstacles up to about
 //! half their radius off the line, all passed on the left (a slightly
 //! negative lower end, as in the transfer learner's
-//! `transfer::human::spread_table_options`, puts an obstacle on the line
+//! `mimic_learner::transfer::human::spread_table_options`, puts an obstacle on the line
 //! inside the demos' range rather than on its edge).
 //!
 //! The default options draw exactly the numbers they drew before these
