@@ -1,5 +1,5 @@
 //! Online trials per second through a running `mimicd --backend sim --clock
-//! virtual`, the robot before and after issue 11 (item 8) side by side in one
+//! virtual`, the robot before and after window tracking side by side in one
 //! run, with the rendered camera and with the camera's fast mode:
 //!
 //! | variant | daemon camera | [`Tracking`] |

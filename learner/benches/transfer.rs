@@ -84,7 +84,7 @@ fn trials(c: &mut Criterion) {
         b.iter(|| reward::score(&task, std::hint::black_box(&obs.image), &config))
     });
     // With an obstacle beside the path: the image circle alone (as before
-    // issue 11's keep-out region), and the keep-out region tested in the
+    // the keep-out region), and the keep-out region tested in the
     // table through the map with the commanded way points held out of it
     // too (what every trial now costs).
     let map = continual::calibrate(&mut robot, &SceneConfig::default().workspace).unwrap();

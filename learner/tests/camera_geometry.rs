@@ -1,5 +1,5 @@
 //! Cross-checks between the virtual camera (mimic-sim) and the perception that
-//! reads it (issue 3, "What must be shown"):
+//! reads it:
 //!
 //! - the rendered marker, found by [`MarkerTracker`] with its default config, is
 //!   within 0.5 px of [`Camera::project`] of the marker centre without noise, with
@@ -37,7 +37,7 @@ const NOISY_CYCLES: u64 = 3;
 /// Plane points per side of the four-corner mapping grids (no rendering).
 const MAP_GRID: usize = 15;
 
-/// Tracked vs projected marker centre without noise, pixels (issue 3). Measured
+/// Tracked vs projected marker centre without noise, pixels. Measured
 /// worst 0.25 px, with and without distortion.
 const CLEAN_BOUND_PX: f64 = 0.5;
 /// Tracked vs projected with the default pixel noise: twice the measured worst
@@ -47,7 +47,7 @@ const NOISY_BOUND_PX: f64 = 0.5;
 /// vs the tracked centroid: 0.25 px + 6·0.2·√2 px, rounded up. Measured worst
 /// 0.85 px.
 const NOISY_FAST_BOUND_PX: f64 = 2.0;
-/// Four-corner map, corners projected without distortion (issue 3: 1 mm) ...
+/// Four-corner map, corners projected without distortion (within 1 mm) ...
 const IDEAL_MAP_BOUND_M: f64 = 1e-3;
 /// ... and in pixels, where only rounding remains (measured ≈ 1e-13 px).
 const IDEAL_MAP_BOUND_PX: f64 = 1e-6;

@@ -45,7 +45,7 @@
 //! show it whole ([`WindowTracker`]); frames of the approach and between goals
 //! are taken and dropped without being read. In image mode the marker is
 //! always found in rendered pixels. [`Tracking::WholeFrames`] is the robot as
-//! it was before (issue 11): every frame copied out and searched whole, the
+//! it was before window tracking: every frame copied out and searched whole, the
 //! goal's end waited for with the next frame; it is kept for comparison (and
 //! for scenes with other marker-coloured things, which only a whole frame
 //! shows as ambiguous).
@@ -169,7 +169,7 @@ pub enum Tracking {
     Window,
     /// Every frame of a goal copied out and searched whole, and the goal's
     /// end waited for with the first frame after it settled: the robot before
-    /// issue 11, slower, kept to compare with.
+    /// window tracking, slower, kept to compare with.
     WholeFrames,
 }
 
