@@ -7,7 +7,7 @@
 //! - [`transfer`]: the transfer learner of paper §3: the human movement model of
 //!   [`mimic_human`] moved to the robot through what its camera sees, trials on
 //!   the simulator, rewards, and the search and continual learning over them.
-//! - the `mimic-learner` binary (`src/bin/mimic-learner.rs` and `src/cli/`): its
+//! - the `mimic-learner` binary (`src/bin/mimic-learner/`): its
 //!   command line.
 #![deny(missing_docs)]
 

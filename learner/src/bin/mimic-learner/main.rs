@@ -1,13 +1,10 @@
-//! `mimic-learner`: fit, use and evaluate the human movement model (paper §2).
-//! See `mimic-learner --help`.
+//! `mimic-learner`: fit, use and evaluate the human movement model (paper
+//! §2, `mimic-human`), and teach the robot by trial and error through its
+//! camera (paper §3, the transfer learner). See `mimic-learner --help`.
 
-#[path = "../cli/args.rs"]
 mod args;
-#[path = "../cli/modes.rs"]
 mod modes;
-#[path = "../cli/run.rs"]
 mod run;
-#[path = "../cli/transfer.rs"]
 mod transfer;
 
 use std::io::Write;
