@@ -3,6 +3,7 @@
 //! camera (paper §3, the transfer learner). See `mimic-learner --help`.
 
 mod args;
+mod failure;
 mod modes;
 mod run;
 mod transfer;

@@ -25,9 +25,7 @@ use mimic_learner::transfer::{
 use mimic_sim::{CameraConfig, SceneConfig, SimConfig, Workspace};
 use serde::Serialize;
 
-use crate::run::{Code, Failure, INPUT, MODEL, OUTPUT, ROBOT, UNSOLVED, usage};
-
-type Result<T> = std::result::Result<T, Failure>;
+use crate::failure::{Code, Failure, INPUT, MODEL, OUTPUT, ROBOT, Result, UNSOLVED, usage};
 
 /// Like [`Code`], for errors whose message already includes their cause
 /// (the library's `thiserror` messages name the file and the cause): only
