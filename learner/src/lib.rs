@@ -11,5 +11,6 @@
 //!   command line.
 #![deny(missing_docs)]
 
+pub mod files;
 pub mod perception;
 pub mod transfer;

@@ -329,16 +329,7 @@ impl RobotModel {
             file: file.clone(),
             problem: e.to_string(),
         })?;
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "robot-model.json".into());
-        let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-        std::fs::write(&tmp, text + "\n").map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        crate::files::write_atomic(path, (text + "\n").as_bytes()).map_err(io)
     }
 }
 

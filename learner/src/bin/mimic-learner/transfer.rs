@@ -652,9 +652,7 @@ pub fn image_model(a: &ImageModelArgs) -> Result<()> {
 }
 
 fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, path))
+    mimic_learner::files::write_atomic(path, text.as_bytes())
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
         .code(OUTPUT)
 }
