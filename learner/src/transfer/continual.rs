@@ -22,7 +22,7 @@ use super::engineered::{
 use super::human::HumanError;
 use super::memory::{RobotModel, Solution};
 use super::qlearn::TreeQLearner;
-use super::reward::{self, ImageCircle, ImageTask, RewardConfig, TableKeepOut};
+use super::reward::{self, ImageCircle, ImageTask, RewardConfig, TableKeepOut, dist};
 use super::robot::{RobotError, TableObstacle, TrialRobot};
 use super::scenario::{Constraint, Scenario, ScenarioError};
 use super::search::{self, Context, Evaluator, Hint, Learner, TreeNode, Trial};
@@ -543,10 +543,6 @@ fn image_task_at(
 /// Searches run again on refined targets per constraint, at most.
 const MAX_REFINEMENTS: usize = 3;
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
 /// The report of one constraint from its best trial.
 #[allow(clippy::too_many_arguments)]
 fn constraint_report(
@@ -565,7 +561,6 @@ fn constraint_report(
         .flatten()
         .filter_map(|&p| map.to_table(p))
         .collect();
-    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
     let first = best
         .image
         .first()
@@ -834,7 +829,6 @@ fn truth_report<R: TrialRobot + ?Sized>(
 ) -> Option<TruthReport> {
     let truth = best.truth.as_ref()?;
     let (first, last) = (truth.path_m.first()?, truth.path_m.last()?);
-    let dist = |a: &[f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
     let human_m: Option<Vec<[f64; 2]>> = task
         .human
         .iter()
@@ -846,8 +840,8 @@ fn truth_report<R: TrialRobot + ?Sized>(
     } else {
         f64::INFINITY
     };
-    let start_error_m = dist(first, constraint.start);
-    let end_error_m = dist(last, constraint.end);
+    let start_error_m = dist(*first, constraint.start);
+    let end_error_m = dist(*last, constraint.end);
     let clearance_m = match constraint.obstacle {
         Some(_) => Some(truth.clearance_m.unwrap_or(f64::INFINITY)),
         None => truth.clearance_m,

@@ -217,6 +217,9 @@ pub struct OnlineRobot {
     /// The measured flange of every state sample of the last trial
     /// (approach and trajectory): cycle and position, metres.
     flange: Vec<(u64, [f64; 3])>,
+    /// The flange's table position in the latest state sample received,
+    /// metres: where an approach starts from.
+    at: Option<[f64; 2]>,
     /// The way point moments (fractional cycles) of the last executed
     /// trajectory; empty when it was refused.
     moments: Vec<f64>,
@@ -378,6 +381,7 @@ impl OnlineRobot {
             scene,
             recording: false,
             flange: Vec::new(),
+            at: None,
             moments: Vec::new(),
             dt,
             frame_every,
@@ -498,6 +502,14 @@ impl OnlineRobot {
         self.client
             .drain_states(&mut self.states)
             .map_err(|e| self.error(e))?;
+        if let Some(s) = self
+            .states
+            .iter()
+            .rev()
+            .find(|s| s.ee.iter().all(|v| v.is_finite()))
+        {
+            self.at = Some([s.ee[0], s.ee[1]]);
+        }
         if self.recording {
             let mut last = self.flange.last().map(|(c, _)| *c);
             for s in &self.states {
@@ -511,6 +523,24 @@ impl OnlineRobot {
             }
         }
         Ok(())
+    }
+
+    /// The way points of a move from where the arm is now to `to`, round
+    /// the placed obstacles the straight move would bring the tool near
+    /// ([`transit_via`], as the offline robot's), `to` last.
+    fn approach_points(&self, to: [f64; 2]) -> Vec<[f64; 2]> {
+        let keep = self.config.scene.tool.radius + APPROACH_KEEP_M;
+        let workspace = self.config.scene.workspace;
+        let mut via = self
+            .at
+            .and_then(|from| {
+                transit_via(from, to, &self.placed, keep, |p| {
+                    workspace.contains(p[0], p[1])
+                })
+            })
+            .unwrap_or_default();
+        via.push(to);
+        via
     }
 
     /// Sends `req` (after draining) and waits for the reply.
@@ -879,17 +909,7 @@ impl TrialRobot for OnlineRobot {
     }
 
     fn transit(&mut self, xy: [f64; 2]) -> Result<(), RobotError> {
-        let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
-        let keep = self.config.scene.tool.radius + APPROACH_KEEP_M;
-        let workspace = self.config.scene.workspace;
-        let mut via = from
-            .and_then(|f| {
-                transit_via(f, xy, &self.placed, keep, |p| {
-                    workspace.contains(p[0], p[1])
-                })
-            })
-            .unwrap_or_default();
-        via.push(xy);
+        let via = self.approach_points(xy);
         let req = CommandRequest::plane_move(
             self.client.next_request_id(),
             self.options.approach_s,
@@ -926,17 +946,7 @@ impl TrialRobot for OnlineRobot {
         // The approach goes round the obstacles the straight move would bring
         // the tool near (the move back to the start cuts through the
         // obstacle the trajectory itself goes round), as the offline robot's.
-        let from = self.flange.last().map(|(_, p)| [p[0], p[1]]);
-        let keep = self.config.scene.tool.radius + APPROACH_KEEP_M;
-        let workspace = self.config.scene.workspace;
-        let mut via = from
-            .and_then(|f| {
-                transit_via(f, points[0], &self.placed, keep, |p| {
-                    workspace.contains(p[0], p[1])
-                })
-            })
-            .unwrap_or_default();
-        via.push(points[0]);
+        let via = self.approach_points(points[0]);
         let approach = CommandRequest::plane_move(
             self.client.next_request_id(),
             self.options.approach_s,

@@ -395,7 +395,8 @@ pub fn predict_hidden(
     (out, predicted)
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+/// Euclidean distance of two points.
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 

@@ -45,6 +45,8 @@ pub struct Evaluator<'a, R: TrialRobot + ?Sized> {
     watch: Option<(FourCornerMap, f64)>,
     /// The rest residual that ended the search early, pixels.
     suspect: Option<f64>,
+    /// Trials the robot executed (not refused).
+    executed: usize,
     /// Every trial, in order (kept for plots and tests).
     pub history: Vec<Trial>,
 }
@@ -82,6 +84,7 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
             map: None,
             watch: None,
             suspect: None,
+            executed: 0,
             history: Vec::new(),
         }
     }
@@ -204,12 +207,14 @@ impl<'a, R: TrialRobot + ?Sized> Evaluator<'a, R> {
             }
             self.best = Some(trial.clone());
         }
+        self.executed += usize::from(trial.refused.is_none());
         self.history.push(trial);
         if let Some((map, threshold)) = &self.watch
             && self.first_solved.is_none()
         {
-            let executed = self.history.iter().filter(|t| t.refused.is_none()).count();
-            let due = executed >= 3 && executed % 3 == 0 && (executed / 3).is_power_of_two();
+            let executed = self.executed;
+            let due =
+                executed >= 3 && executed.is_multiple_of(3) && (executed / 3).is_power_of_two();
             if due
                 && let Some(r) = rest_residual(self.robot.spec(), map, &self.history)
                 && r > *threshold
