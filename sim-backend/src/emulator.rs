@@ -10,10 +10,15 @@
 //!   setpoint whose `echo` is that state's sequence or one of the
 //!   [`REPLY_WINDOW`] before it) → protective stop
 //!   (`STATUS_PROTECTIVE_STOP | STATUS_WATCHDOG`, fault `Watchdog`).
-//! - **Setpoint check**: a motion setpoint that moves any joint more than
-//!   `max_step_rad` from the last applied setpoint (the measured joints at
-//!   session start), or leaves the [`JointLimits`](crate::JointLimits), is rejected → protective
+//! - **Setpoint check**: a motion setpoint that moves any joint faster than
+//!   `max_step_rad` per cycle from the last applied setpoint (the measured
+//!   joints at session start) — more than `max_step_rad` times the cycles
+//!   since that setpoint was applied, at least one and at most `max_missed` —
+//!   or leaves the [`JointLimits`](crate::JointLimits), is rejected → protective
 //!   stop (`STATUS_SETPOINT_REJECTED`, fault `SetpointJump` / `JointLimit`).
+//!   Setpoints lost or late on the link therefore do not make the next one a
+//!   jump: a controller that kept within the rate is never stopped for a gap
+//!   the watchdog tolerates.
 //! - A drive trip of the servo model → protective stop, fault `FollowingError`.
 //! - In a protective stop the brakes hold (the servo is stepped towards its
 //!   own measured position) and motion setpoints are ignored; a `FLAG_RESET`
@@ -73,7 +78,9 @@ pub struct EmulatorConfig {
     pub period_us: u32,
     /// Watchdog: this many states in a row without a matching reply → stop.
     pub max_missed: u32,
-    /// Largest accepted change of a joint's setpoint in one cycle, radians.
+    /// Largest accepted change of a joint's setpoint per cycle, radians: a
+    /// setpoint may move a joint this much times the cycles since the last
+    /// applied one (at least 1, at most `max_missed`).
     pub max_step_rad: f64,
     /// The simulated arm (servo, limits, initial joints).
     pub sim: SimConfig,
@@ -186,6 +193,8 @@ pub struct Emulator {
     arm: SimArm,
     /// The servo's target: the last applied setpoint.
     target: Joints,
+    /// Cycles run since `target` was last set.
+    cycles_since_target: u32,
     stop: Option<ProtectiveStop>,
     session: Option<Session>,
     epoch: Instant,
@@ -213,6 +222,7 @@ impl Emulator {
             period: Duration::from_micros(u64::from(config.period_us)),
             arm,
             target,
+            cycles_since_target: 0,
             stop: None,
             session: None,
             epoch: Instant::now(),
@@ -305,6 +315,7 @@ impl Emulator {
             }
         }
         session.replied = false;
+        self.cycles_since_target = self.cycles_since_target.saturating_add(1);
 
         let dt = self.period.as_secs_f64();
         if self.stop.is_some() {
@@ -430,7 +441,7 @@ impl Emulator {
         self.stats.link.received += 1;
         self.send_welcome(&session, session.next_seq);
         session.next_seq = session.next_seq.wrapping_add(1);
-        self.target = self.arm.measured();
+        self.set_target(self.arm.measured());
         self.session = Some(session);
         self.stats.sessions += 1;
         self.stats.session = id;
@@ -463,14 +474,22 @@ impl Emulator {
             self.reject(ArmFault::JointLimit);
             return;
         }
-        let jump = (0..NUM_JOINTS)
-            .any(|i| (sp.joints[i] - self.target[i]).abs() > self.config.max_step_rad);
+        let cycles = self
+            .cycles_since_target
+            .clamp(1, self.config.max_missed.max(1));
+        let max_step = self.config.max_step_rad * f64::from(cycles);
+        let jump = (0..NUM_JOINTS).any(|i| (sp.joints[i] - self.target[i]).abs() > max_step);
         if jump {
             self.reject(ArmFault::SetpointJump);
             return;
         }
-        self.target = sp.joints;
+        self.set_target(sp.joints);
         self.stats.setpoints_applied += 1;
+    }
+
+    fn set_target(&mut self, joints: Joints) {
+        self.target = joints;
+        self.cycles_since_target = 0;
     }
 
     fn try_reset(&mut self, session: &mut Session, joints: &Joints) {
@@ -485,7 +504,7 @@ impl Emulator {
         if at_rest && matches {
             self.stop = None;
             self.arm.clear_fault();
-            self.target = measured;
+            self.set_target(measured);
             session.consecutive_missed = 0;
             self.stats.resets += 1;
             tracing::info!(session = session.id, "emulator: protective stop reset");

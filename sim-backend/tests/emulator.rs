@@ -307,6 +307,27 @@ fn silence_trips_the_watchdog_after_max_missed_states() {
 }
 
 #[test]
+fn after_a_gap_of_lost_setpoints_the_step_limit_grows_with_the_cycles_missed() {
+    let emulator = spawn(relaxed());
+    let (mut c, _) = Controller::connect(&emulator);
+    let start = SimConfig::default().initial_joints;
+    c.follow(20, start, FLAG_MOTION);
+    // 40 states go unanswered, as if their setpoints were lost on the link.
+    for _ in 0..40 {
+        c.next_state();
+    }
+    let s = c.state();
+    let mut next = start;
+    next[3] += 0.1; // ten cycles' worth at 0.01 rad per cycle, after 40 cycles
+    c.reply(&s, next, FLAG_MOTION);
+    let s = c.follow(100, next, FLAG_MOTION);
+    assert!(!stopped(&s), "{s:?}");
+    assert!((s.joints[3] - next[3]).abs() < 0.05, "{s:?}");
+    let stats = emulator.stats();
+    assert_eq!((stats.rejected, stats.protective_stops), (0, 0));
+}
+
+#[test]
 fn a_jump_is_rejected_with_a_protective_stop_and_the_arm_holds() {
     let emulator = spawn(relaxed());
     let (mut c, _) = Controller::connect(&emulator);
@@ -314,7 +335,9 @@ fn a_jump_is_rejected_with_a_protective_stop_and_the_arm_holds() {
     let s = c.follow(20, start, FLAG_MOTION);
     let before = c.replies;
     let mut jump = start;
-    jump[3] += 0.05; // five times the 0.01 rad step limit
+    // Thirty times the 0.01 rad per cycle limit: a jump even if the test
+    // thread was held up for a few cycles before sending it.
+    jump[3] += 0.3;
     c.reply(&s, jump, FLAG_MOTION);
     let s = c.until(jump, FLAG_MOTION, stopped);
     assert_eq!(
