@@ -46,13 +46,13 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use mimic_config::DaemonConfig;
 use mimic_daemon::backend::{Backend, SimBackend};
 use mimic_daemon::bridge::Bridge;
-use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_daemon::generator::{MotionGenerator, SetpointState, StepStatus};
 use mimic_daemon::monitor::LimitMonitor;
-use mimic_daemon::reference::ReferencePath;
+use mimic_shm_types::ReferencePath;
 use mimic_shm_types::{CommandRequest, Joints, LimitSet, MAX_WAYPOINTS, Mode, NUM_JOINTS};
 use mimic_sim::Kinematics;
 use rand::{Rng, SeedableRng};

@@ -44,8 +44,8 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use iceoryx2::prelude::*;
-use mimic_daemon::client::Client;
-use mimic_daemon::config::{ClockKind, DaemonConfig};
+use mimic_client::Client;
+use mimic_config::{ClockKind, DaemonConfig};
 use mimic_daemon::ipc::{DaemonPorts, PortConfig};
 use mimic_daemon::runtime;
 use mimic_shm_types::services;

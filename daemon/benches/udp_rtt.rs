@@ -46,9 +46,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use mimic_config::DaemonConfig;
 use mimic_daemon::backend::{Backend, Measured, SimBackend};
 use mimic_daemon::clock::{ArmClock, Clock, RealtimeClock};
-use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_daemon::udp_backend::{UdpBackend, UdpSettings};
 use mimic_shm_types::udp::{self, ArmState, MAX_PACKET, Packet, STATUS_ENABLED, Welcome};

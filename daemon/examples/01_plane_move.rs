@@ -6,8 +6,8 @@
 //!
 //! Run: `cargo run -p mimic-daemon --example 01_plane_move`
 
+use mimic_config::DaemonConfig;
 use mimic_daemon::backend::{Backend, SimBackend};
-use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_shm_types::{CommandRequest, GoalEventKind, Mode};
 

@@ -21,23 +21,14 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe;
 use mimic_shm_types::camera::{FrameFormat, FrameHeader, PointStatus};
-use mimic_shm_types::{Header, SceneSample, services};
-use mimic_sim::{
-    CameraConfig, CameraMode, Obstacle as SimObstacle, Renderer, Scene, SceneConfig, Visibility,
-};
+use mimic_shm_types::{Header, services};
+use mimic_sim::{CameraConfig, CameraMode, Renderer, Scene, SceneConfig, Visibility};
 
 use crate::bridge::{Bridge, Shutter};
 use crate::ipc_setup::{IpcError, JournalPolicy};
-use crate::names::{node_name, service_name};
-
-/// Frames a subscriber's buffer holds: 320 ms at 25 Hz, the stall a reader may
-/// have under the real-time clock before it loses a frame.
-pub const CAMERA_BUFFER: usize = 8;
-/// Subscribers the camera admits (e.g. a recorder, a tracker and a learner).
-/// Shared memory grows with buffer x subscribers x frame (about 36 MB at 800x600).
-pub const CAMERA_SUBSCRIBERS: usize = 3;
-/// Name of the camera thread's iceoryx2 node.
-pub const CAMERA_NODE_NAME: &str = "mimicd-camera";
+use mimic_client::contract::{
+    CAMERA_BUFFER, CAMERA_NODE_NAME, CAMERA_SUBSCRIBERS, node_name, service_name,
+};
 /// Sleep of the camera thread when no exposure is waiting.
 const IDLE_SLEEP: Duration = Duration::from_micros(500);
 /// Sleep of the camera thread when no exposure is waiting while exposures
@@ -63,54 +54,6 @@ pub struct CameraReport {
 }
 
 type FramePublisher = Publisher<ipc::Service, [u8], FrameHeader>;
-
-/// Cycles between frames: the control rate over the camera's rate, at least 1.
-pub fn cycles_per_frame(rate_hz: f64, camera: &CameraConfig) -> u64 {
-    (rate_hz / camera.rate_hz).round().max(1.0) as u64
-}
-
-/// The simulated scene a [`SceneSample`] describes, with the fixed parts
-/// (table extent, marker colour) from `config`.
-pub fn scene_from_sample(config: &SceneConfig, sample: &SceneSample) -> Option<Scene> {
-    let mut c = config.clone();
-    c.table_z = sample.table_z;
-    c.workspace.corners = sample.workspace;
-    c.marker.radius = sample.marker_radius;
-    c.marker.offset = sample.marker_offset;
-    c.obstacles = sample
-        .obstacles()
-        .iter()
-        .map(|o| SimObstacle {
-            id: o.id,
-            x: o.x,
-            y: o.y,
-            radius: o.radius,
-            height: o.height,
-        })
-        .collect();
-    Scene::new(&c).ok()
-}
-
-/// The daemon's initial scene from its `[scene]` configuration.
-pub fn sample_from_config(config: &SceneConfig) -> SceneSample {
-    let mut s = SceneSample::empty();
-    s.table_z = config.table_z;
-    s.workspace = config.workspace.corners;
-    s.marker_radius = config.marker.radius;
-    s.marker_offset = config.marker.offset;
-    let n = config.obstacles.len().min(mimic_shm_types::MAX_OBSTACLES);
-    for (dst, o) in s.obstacles.iter_mut().zip(&config.obstacles[..n]) {
-        *dst = mimic_shm_types::Obstacle {
-            id: o.id,
-            x: o.x,
-            y: o.y,
-            radius: o.radius,
-            height: o.height,
-        };
-    }
-    s.count = n as u32;
-    s
-}
 
 fn point_status(v: Visibility) -> PointStatus {
     match v {
@@ -179,7 +122,7 @@ pub fn camera_thread(
             .as_ref()
             .is_none_or(|(rev, _)| *rev != shutter.scene.revision)
         {
-            scene = scene_from_sample(scene_config, &shutter.scene)
+            scene = mimic_sim::scene_from_sample(scene_config, &shutter.scene)
                 .map(|s| (shutter.scene.revision, s));
         }
         let Some((_, current)) = scene.as_ref() else {

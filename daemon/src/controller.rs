@@ -22,11 +22,11 @@ use mimic_shm_types::{
 use mimic_sim::{EePlane, JointLimits, Kinematics};
 
 use crate::backend::{Backend, Measured};
-use crate::config::DaemonConfig;
 use crate::events::EventQueue;
 use crate::generator::{MotionGenerator, SetpointState, StepStatus};
 use crate::monitor::{LimitMonitor, Violation};
-use crate::reference::ReferencePath;
+use mimic_config::DaemonConfig;
+use mimic_shm_types::ReferencePath;
 
 /// A goal is slowed down until its reference needs at most this fraction of
 /// any joint's velocity, acceleration and jerk limit (sampled; the margin

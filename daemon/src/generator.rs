@@ -411,7 +411,7 @@ mod tests {
     /// interface); the state is the one the seeded 1000-goal test hit.
     #[test]
     fn braking_from_the_acceleration_limit_keeps_the_jerk_limit() {
-        let d = crate::config::MotionLimits::default();
+        let d = mimic_config::MotionLimits::default();
         let limits = LimitSet {
             pos_min: mimic_sim::JointLimits::default().min,
             pos_max: mimic_sim::JointLimits::default().max,

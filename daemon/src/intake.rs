@@ -362,7 +362,7 @@ impl Intake {
 mod tests {
     use super::*;
     use crate::backend::{Backend, SimBackend};
-    use crate::config::DaemonConfig;
+    use mimic_config::DaemonConfig;
     use mimic_shm_types::Mode;
 
     fn controller() -> Controller<SimBackend> {

@@ -32,7 +32,7 @@
 use core::fmt;
 use std::time::Duration;
 
-use iceoryx2::node::{CleanupState, NodeView};
+use iceoryx2::node::CleanupState;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
@@ -50,19 +50,15 @@ use iceoryx2::service::port_factory::server::ServerCreateError;
 use mimic_shm_types::services::{self, check_prefix};
 
 pub use crate::ipc_setup::{IpcError, JournalPolicy, STALL_PENALTY};
-use crate::names::{
-    DAEMON_NODE_NAME, WAKE_DAEMON_GONE, WAKE_GOAL_EVENT, WAKE_MAX_EVENT_ID, WAKE_REPLY, node_name,
-    service_name,
+use mimic_client::contract::{
+    DAEMON_NODE_NAME, MAX_ACTIVE_REQUESTS_PER_CLIENT, SUBSCRIBER_BORROWED, WAKE_DAEMON_GONE,
+    WAKE_GOAL_EVENT, WAKE_MAX_EVENT_ID, WAKE_REPLY, node_name, service_name,
 };
+use mimic_client::liveness::live_daemon_pid;
 use mimic_shm_types::{
     CommandRecord, CommandReply, CommandRequest, ConfigSample, GoalEvent, SceneSample, StateSample,
 };
 
-/// Borrowed samples per subscriber: a client holds at most one at a time.
-const SUBSCRIBER_BORROWED: usize = 2;
-/// Requests one client may have outstanding at once (scheduled commands wait
-/// in the daemon with their request open).
-pub const MAX_ACTIVE_REQUESTS_PER_CLIENT: usize = 8;
 /// How long a cleanup waits for another process that is cleaning the same dead node.
 const CLEANUP_WAIT: Duration = Duration::from_millis(500);
 
@@ -195,36 +191,6 @@ pub struct DaemonPorts {
     prefix: String,
     // Declared last: dropped after every port.
     node: Node<ipc::Service>,
-}
-
-/// Process id of a live daemon node registered with `<prefix>/command`, found
-/// without creating a node. `Some(None)` if a live daemon exists but its pid is
-/// unreadable (another user); `None` if there is none.
-fn live_daemon_pid(prefix: &str) -> Option<Option<i32>> {
-    let (_, name) = service_name(prefix, services::COMMAND).ok()?;
-    let details = ipc::Service::details(
-        &name,
-        Config::global_config(),
-        MessagingPattern::RequestResponse,
-    )
-    .ok()??;
-    let nodes = details.dynamic_details?.nodes;
-    nodes.iter().find_map(|state| match state {
-        NodeState::Alive(view) => match view.details() {
-            Some(d) if d.name().as_str() == DAEMON_NODE_NAME => Some(Some(d.process_id().value())),
-            Some(_) => None,
-            None => Some(None),
-        },
-        // Owned by another user: may well be a daemon.
-        NodeState::Inaccessible(_) => Some(None),
-        NodeState::Dead(_) | NodeState::Undefined(_) => None,
-    })
-}
-
-/// Whether a live `mimicd` serves `prefix`. Creates no node and cleans nothing,
-/// so it is cheap enough for a CLI's `status`, but it does allocate.
-pub fn daemon_alive(prefix: &str) -> bool {
-    live_daemon_pid(prefix).is_some()
 }
 
 impl DaemonPorts {

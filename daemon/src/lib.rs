@@ -3,12 +3,13 @@
 //! Where to start reading: [`controller::Controller`] is one control cycle
 //! (state machine, goal sampling, smoothing, limit monitor, backend write)
 //! with no IPC and no clock; [`runtime`] wraps it in the loop that talks to
-//! shared memory and keeps time; [`client::Client`] is the handle the CLI,
-//! the tests and the learner use to talk to a running daemon.
+//! shared memory and keeps time. Its clients (the CLI, the tests, the
+//! learner) talk to it through the `mimic-client` crate, whose `contract`
+//! module holds the names and port settings both sides build on.
 //!
 //! ```
 //! use mimic_daemon::backend::{Backend, SimBackend};
-//! use mimic_daemon::config::DaemonConfig;
+//! use mimic_config::DaemonConfig;
 //! use mimic_daemon::controller::Controller;
 //! use mimic_shm_types::{CommandRequest, Mode};
 //!
@@ -33,21 +34,14 @@
 pub mod backend;
 pub mod bridge;
 pub mod camera;
-pub mod client;
-mod client_error;
 pub mod clock;
-pub mod config;
 pub mod controller;
 pub mod events;
 pub mod generator;
 pub mod intake;
 pub mod ipc;
 mod ipc_setup;
-mod liveness;
 pub mod monitor;
-pub mod names;
-pub mod reference;
 pub mod replay;
 pub mod runtime;
-pub mod streams;
 pub mod udp_backend;

@@ -19,9 +19,9 @@ use mimic_shm_types::{
 };
 
 use crate::backend::{Backend, BackendStartError, SimBackend};
-use crate::config::{BackendKind, DaemonConfig};
 use crate::controller::{Controller, Resume};
 use crate::intake::Intake;
+use mimic_config::{BackendKind, DaemonConfig};
 
 /// The outcome of a replay.
 #[derive(Debug, Clone, Copy, PartialEq)]

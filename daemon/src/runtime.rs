@@ -34,11 +34,11 @@ use crate::bridge::{Bridge, IN_FLIGHT_CAPACITY, Shutter};
 use crate::clock::{
     ArmClock, Clock, RealtimeClock, StateArrival, StateStream, StateWindow, VirtualClock,
 };
-use crate::config::{BackendKind, ClockKind, DaemonConfig};
 use crate::controller::Controller;
 use crate::intake::Intake;
 use crate::ipc::{DaemonPorts, IpcError, JournalPolicy, PendingCommand, PortConfig};
 use crate::monitor::Violation;
+use mimic_config::{BackendKind, ClockKind, DaemonConfig};
 
 /// Longest a shutdown waits for the arm to come to rest, in control time.
 const SHUTDOWN_BRAKE_LIMIT_S: f64 = 10.0;
@@ -64,7 +64,7 @@ const VIRTUAL_BACKPRESSURE_SLEEP: Duration = Duration::from_micros(50);
 
 /// The scene the daemon starts with.
 fn initial_scene(config: &DaemonConfig) -> SceneSample {
-    crate::camera::sample_from_config(&config.scene)
+    mimic_sim::sample_from_config(&config.scene)
 }
 
 /// What went wrong starting or running the daemon.
@@ -543,8 +543,7 @@ fn run_loop<B: Backend>(
     let max_commands = config.max_commands_per_cycle;
 
     let virtual_clock = config.clock == ClockKind::Virtual;
-    let frame_every =
-        camera.then(|| crate::camera::cycles_per_frame(config.rate_hz, &config.camera));
+    let frame_every = camera.then(|| config.camera.cycles_per_frame(config.rate_hz));
     let mut frame = 0u64;
     let mut intake = Intake::new(config.period_s(), initial_scene(config));
     loop {

@@ -58,7 +58,7 @@ use mimic_shm_types::{BackendCode, FaultCode, Joints, LinkSample, LinkState};
 
 use crate::backend::{Backend, BackendFault, BackendStartError, Measured};
 use crate::clock::{StateArrival, StateStream, StateWindow};
-use crate::config::DaemonConfig;
+use mimic_config::DaemonConfig;
 
 /// Most datagrams taken from the socket in one cycle.
 pub const MAX_DRAIN: usize = 32;

@@ -16,8 +16,8 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use mimic_client::Client;
 use mimic_daemon::backend::Backend;
-use mimic_daemon::client::Client;
 use mimic_daemon::clock::{ArmClock, Clock};
 use mimic_daemon::udp_backend::{UdpBackend, UdpSettings};
 use mimic_shm_types::{CommandRequest, GoalEventKind};

@@ -3,8 +3,8 @@
 //! exactly, stop and estop behave, bad input is rejected.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use mimic_config::DaemonConfig;
 use mimic_daemon::backend::{Backend, SimBackend};
-use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_shm_types::{
     CommandKind, CommandRequest, GoalEventKind, GoalSpace, Joints, LimitSet, Mode, RejectReason,

@@ -20,8 +20,9 @@ use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::{Client, ClientError};
-use mimic_daemon::ipc::{DaemonPorts, IpcCounters, IpcError, PortConfig, daemon_alive};
+use mimic_client::liveness::daemon_alive;
+use mimic_client::{Client, ClientError};
+use mimic_daemon::ipc::{DaemonPorts, IpcCounters, IpcError, PortConfig};
 use mimic_shm_types::{
     AbortReason, CommandKind, CommandReply, CommandRequest, GoalEvent, GoalEventKind, Header,
     StateSample,

@@ -8,9 +8,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
+use mimic_config::DaemonConfig;
 use mimic_daemon::backend::{Backend, SimBackend};
 use mimic_daemon::bridge::Bridge;
-use mimic_daemon::config::DaemonConfig;
 use mimic_daemon::controller::Controller;
 use mimic_daemon::intake::Intake;
 use mimic_shm_types::{CommandKind, CommandRequest, GoalSpace, Mode, SceneSample};

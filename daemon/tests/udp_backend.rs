@@ -17,8 +17,8 @@ use std::net::{SocketAddr, UdpSocket};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use mimic_client::Client;
 use mimic_daemon::backend::{Backend, BackendFault, Measured};
-use mimic_daemon::client::Client;
 use mimic_daemon::clock::RealtimeClock;
 use mimic_daemon::udp_backend::{UdpBackend, UdpSettings};
 use mimic_shm_types::udp::{self, MAX_PACKET, Packet};

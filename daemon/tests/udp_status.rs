@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::udp::{ArmFault, STATUS_ENABLED, STATUS_PROTECTIVE_STOP, STATUS_WATCHDOG};
 use mimic_shm_types::{BackendCode, FaultCode, LinkState, Mode, StateSample};
 use mimic_sim::emulator::{Emulator, EmulatorConfig};

@@ -37,7 +37,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_learner::perception::{
     MarkerTracker, RgbImage, TrackerConfig, WindowConfig, WindowTracker,
 };

@@ -9,7 +9,8 @@
 //!
 //! Everything a peer controls is validated here ([`CommandRequest::validate`]),
 //! and the pure functions that define what a payload *means* live here too
-//! ([`dct`]), so that every client decodes a DCT goal exactly as the daemon does.
+//! ([`dct`], [`reference`](mod@reference)), so that every client decodes a DCT goal and
+//! follows a waypoint goal's reference path exactly as the daemon does.
 //!
 //! ```
 //! use mimic_shm_types::{CommandRequest, GoalSpace, Command};
@@ -34,6 +35,7 @@ pub mod dct;
 pub mod event;
 pub mod goal;
 pub mod journal;
+pub mod reference;
 pub mod reject;
 pub mod scene;
 pub mod services;
@@ -45,6 +47,7 @@ pub use command::{Command, CommandKind, CommandReply, CommandRequest, ReplyStatu
 pub use event::{AbortReason, GoalEvent, GoalEventKind};
 pub use goal::{GoalForm, GoalSpace, MotionGoal, ValidGoal};
 pub use journal::{CommandRecord, ConfigSample};
+pub use reference::ReferencePath;
 pub use reject::{RejectReason, Rejection};
 pub use scene::{MAX_OBSTACLES, Obstacle, SceneSample};
 pub use state::{BackendCode, FaultCode, LimitSet, LinkSample, LinkState, Mode, StateSample};

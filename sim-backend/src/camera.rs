@@ -181,6 +181,12 @@ pub enum CameraError {
 }
 
 impl CameraConfig {
+    /// Control cycles between frames at the control rate `rate_hz`: the
+    /// control rate over the camera's rate, at least 1.
+    pub fn cycles_per_frame(&self, rate_hz: f64) -> u64 {
+        (rate_hz / self.rate_hz).round().max(1.0) as u64
+    }
+
     /// Checks every value: sizes in 1..=[`MAX_IMAGE_SIZE`]; `fx`, `fy` in
     /// [1, 1e5]; the principal point inside the image; position and look-at finite
     /// within [`MAX_CAMERA_COORD`], apart by at least 1 mm, the optical axis not

@@ -62,6 +62,7 @@ mod limits;
 mod plane;
 mod pose;
 mod scene;
+mod scene_sample;
 mod servo;
 
 pub use arm::{SimArm, SimFault};
@@ -81,6 +82,7 @@ pub use scene::{
     MAX_OBSTACLE_COORD, MAX_OBSTACLE_HEIGHT, MAX_OBSTACLE_RADIUS, MAX_OBSTACLES, MAX_SCENE_COORD,
     MIN_WORKSPACE_AREA, Marker, Obstacle, Scene, SceneConfig, SceneError, Tool, Workspace,
 };
+pub use scene_sample::{sample_from_config, scene_from_sample};
 pub use servo::{ServoModel, ServoParams};
 
 /// Number of joints of the RX90.

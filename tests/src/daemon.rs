@@ -6,7 +6,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 
 use crate::binary::mimicd_binary;
 use crate::{DROP_GRACE, EXIT_TIMEOUT, HarnessError, START_TIMEOUT, log_tail};

@@ -1,6 +1,6 @@
 //! Helpers for the hardware-in-the-loop tests: start a real `mimicd --backend
 //! sim --clock virtual` on a unique prefix and talk to it through iceoryx2
-//! exactly as any client would, with [`mimic_daemon::client::Client`].
+//! exactly as any client would, with [`mimic_client::Client`].
 //!
 //! - [`Daemon`] is one `mimicd` process: [`Daemon::start`] finds (or builds)
 //!   the binary, spawns it with its stderr in a log file under
@@ -41,7 +41,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::ClientError;
+use mimic_client::ClientError;
 use mimic_shm_types::Rejection;
 
 mod audit;

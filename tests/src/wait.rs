@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::{CommandReply, CommandRequest, GoalEvent, Mode, StateSample};
 
 use crate::{HarnessError, REPLY_TIMEOUT};

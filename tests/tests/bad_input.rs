@@ -7,7 +7,7 @@
 // `allow-unwrap-in-tests` covers only the test functions themselves.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::{
     CommandKind, CommandReply, CommandRequest, GoalEventKind, GoalSpace, MAX_DCT_COEFFS,
     MAX_DURATION_S, MAX_WAYPOINTS, Mode, RejectReason, ReplyStatus, VERSION,

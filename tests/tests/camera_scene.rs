@@ -10,7 +10,7 @@
 
 use std::time::Duration;
 
-use mimic_daemon::streams::{CameraSubscriber, Frame};
+use mimic_client::streams::{CameraSubscriber, Frame};
 use mimic_learner::perception::{MarkerTracker, Observation, RgbImage, TrackStatus, TrackerConfig};
 use mimic_shm_types::camera::{FrameFormat, PointStatus};
 use mimic_shm_types::{CommandRequest, RejectReason};

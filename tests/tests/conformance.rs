@@ -41,8 +41,8 @@ use std::net::SocketAddr;
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
-use mimic_daemon::config::MotionLimits;
+use mimic_client::Client;
+use mimic_config::MotionLimits;
 use mimic_shm_types::{
     AbortReason, BackendCode, CommandKind, CommandRequest, FaultCode, GoalEvent, GoalEventKind,
     Joints, Mode, NUM_JOINTS, RejectReason, StateSample,

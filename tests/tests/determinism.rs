@@ -13,9 +13,9 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use mimic_daemon::config::DaemonConfig;
+use mimic_client::streams::{Journal, JournalBatch};
+use mimic_config::DaemonConfig;
 use mimic_daemon::replay;
-use mimic_daemon::streams::{Journal, JournalBatch};
 use mimic_shm_types::{
     CommandKind, CommandRecord, CommandRequest, GoalSpace, ReplyStatus, StateSample,
 };

@@ -14,7 +14,7 @@
 
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::{Client, ClientError};
+use mimic_client::{Client, ClientError};
 use mimic_shm_types::{
     AbortReason, CommandKind, CommandRequest, GoalEvent, GoalEventKind, Mode, RejectReason,
     StateSample,

@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::{
     AbortReason, CommandKind, CommandRequest, GoalEvent, GoalEventKind, GoalSpace, Mode,
     StateSample, dct,

@@ -34,7 +34,7 @@ use std::collections::BTreeMap;
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::udp::{ArmFault, STATUS_PROTECTIVE_STOP, STATUS_WATCHDOG};
 use mimic_shm_types::{
     AbortReason, CommandKind, CommandRequest, FaultCode, GoalEvent, GoalEventKind, Joints, Mode,

@@ -1,7 +1,7 @@
 //! `mimic camera snapshot`: the next camera frame as a PNG file.
 
 use anyhow::Context;
-use mimic_daemon::streams::CameraSubscriber;
+use mimic_client::streams::CameraSubscriber;
 use mimic_shm_types::FrameFormat;
 use mimic_tools::recording::encode_png;
 

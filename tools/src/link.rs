@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use anyhow::Context;
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use mimic_shm_types::Rejection;
 use mimic_shm_types::command::CommandReply;
 use mimic_shm_types::{CommandRequest, Joints, StateSample};

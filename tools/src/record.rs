@@ -19,9 +19,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use mimic_daemon::client::ClientError;
-use mimic_daemon::config::{ClockKind, DaemonConfig};
-use mimic_daemon::streams::{CameraSubscriber, Frame, Journal, JournalBatch, Latest};
+use mimic_client::ClientError;
+use mimic_client::streams::{CameraSubscriber, Frame, Journal, JournalBatch, Latest};
+use mimic_config::{ClockKind, DaemonConfig};
 use mimic_shm_types::{
     CommandKind, CommandRecord, ConfigSample, FrameFormat, GoalEvent, ReplyStatus, SceneSample,
     StateSample, services,

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::Context;
-use mimic_daemon::config::DaemonConfig;
+use mimic_config::DaemonConfig;
 use mimic_shm_types::Mode;
 use mimic_tools::recording::Recording;
 

@@ -4,7 +4,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use anyhow::Context;
-use mimic_daemon::streams::CameraSubscriber;
+use mimic_client::streams::CameraSubscriber;
 use mimic_tools::marker::MarkerEye;
 use mimic_tools::recording::MarkerRecord;
 

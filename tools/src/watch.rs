@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use mimic_daemon::client::ClientError;
+use mimic_client::ClientError;
 use mimic_shm_types::{LinkState, StateSample};
 
 use crate::cli::WatchArgs;
@@ -63,7 +63,7 @@ pub fn run(prefix: &str, args: &WatchArgs) -> anyhow::Result<Exit> {
         client.drain_states(&mut batch)?;
         if batch.is_empty() {
             if last_sample.elapsed() >= LIVENESS {
-                if !mimic_daemon::ipc::daemon_alive(prefix) {
+                if !mimic_client::liveness::daemon_alive(prefix) {
                     return Err(ClientError::NoDaemon {
                         prefix: prefix.to_owned(),
                     }

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::Client;
+use mimic_client::Client;
 use serde_json::Value;
 
 /// Longest any single CLI invocation may take before the test calls it a hang.

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use clap::Parser;
-use mimic_daemon::config::{BackendKind, ClockKind, DaemonConfig};
+use mimic_config::{BackendKind, ClockKind, DaemonConfig};
 
 #[derive(Debug, Parser)]
 #[command(

@@ -4,7 +4,7 @@
 //!
 //! A trial is judged like `mimicd` judges a plane goal: the path from the
 //! current position through the way points (the daemon's own reference spline,
-//! [`mimic_daemon::reference::ReferencePath`]) must be reachable with the tool
+//! [`mimic_shm_types::ReferencePath`]) must be reachable with the tool
 //! pointing down at every sample, following the IK branch from the current
 //! joints, or the trajectory is refused, naming the way point. An accepted
 //! trajectory is watched at its way points. By default the arm is taken to
@@ -64,7 +64,7 @@
 //! and its jerk-limited tracking of a reference it cannot follow are not
 //! modelled: within the limits the setpoint is the reference itself.
 
-use mimic_daemon::reference::ReferencePath;
+use mimic_shm_types::ReferencePath;
 use mimic_sim::{
     Camera, CameraConfig, EePlane, JointLimits, Joints, Kinematics, MAX_OBSTACLE_HEIGHT,
     NUM_JOINTS, Scene, SceneConfig, ServoModel, ServoParams, SimConfig,
@@ -1473,7 +1473,7 @@ mod tests {
 
     #[test]
     fn the_default_control_period_is_the_daemons() {
-        let config = mimic_daemon::config::DaemonConfig::default();
+        let config = mimic_config::DaemonConfig::default();
         assert_eq!(config.period_s(), CONTROL_PERIOD_S);
         assert_eq!(config.sim.servo, SimConfig::default().servo);
     }

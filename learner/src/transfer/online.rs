@@ -76,10 +76,10 @@
 
 use std::time::{Duration, Instant};
 
-use mimic_daemon::client::{Client, ClientError};
-use mimic_daemon::config::{BackendKind, DaemonConfig};
-use mimic_daemon::reference::ReferencePath;
-use mimic_daemon::streams::{CameraSubscriber, Frame};
+use mimic_client::streams::{CameraSubscriber, Frame};
+use mimic_client::{Client, ClientError};
+use mimic_config::{BackendKind, DaemonConfig};
+use mimic_shm_types::ReferencePath;
 use mimic_shm_types::Rejection;
 use mimic_shm_types::{
     AbortReason, CommandReply, CommandRequest, FaultCode, FrameFormat, FrameHeader, GoalEvent,
@@ -342,7 +342,7 @@ impl OnlineRobot {
             let sample = client
                 .scene(options.reply_timeout)
                 .map_err(|e| client_error(prefix, e))?;
-            mimic_daemon::camera::scene_from_sample(&config.scene, &sample)
+            mimic_sim::scene_from_sample(&config.scene, &sample)
         } else {
             None
         };
@@ -354,7 +354,7 @@ impl OnlineRobot {
             .camera_delay_s
             .unwrap_or_else(|| servo_delay_s(&config));
         let dt = config.period_s();
-        let frame_every = mimic_daemon::camera::cycles_per_frame(config.rate_hz, &config.camera);
+        let frame_every = config.camera.cycles_per_frame(config.rate_hz);
         tracing::info!(
             prefix,
             origin = ?spec.origin,
@@ -999,7 +999,7 @@ impl TrialRobot for OnlineRobot {
                 .client
                 .scene(self.options.reply_timeout)
                 .map_err(|e| self.error(e))?;
-            self.scene = mimic_daemon::camera::scene_from_sample(&self.config.scene, &sample);
+            self.scene = mimic_sim::scene_from_sample(&self.config.scene, &sample);
         }
         placed
     }

@@ -9,7 +9,7 @@
 //! flange pose.
 
 use super::TrajectorySpec;
-use mimic_daemon::reference::ReferencePath;
+use mimic_shm_types::ReferencePath;
 
 /// Where the camera saw the marker along one executed trajectory.
 #[derive(Debug, Clone, PartialEq)]

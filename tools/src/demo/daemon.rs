@@ -9,8 +9,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use mimic_daemon::client::{Client, ClientError};
-use mimic_daemon::config::{BackendKind, ClockKind, DaemonConfig};
+use mimic_client::{Client, ClientError};
+use mimic_config::{BackendKind, ClockKind, DaemonConfig};
 use mimic_daemon::runtime::RunReport;
 
 /// Longest wait for a started daemon to serve its prefix.

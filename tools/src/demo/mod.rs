@@ -23,8 +23,8 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use mimic_daemon::client::Client;
-use mimic_daemon::config::DaemonConfig;
+use mimic_client::Client;
+use mimic_config::DaemonConfig;
 use mimic_human::model::HumanModel;
 use mimic_learner::transfer::continual::{self, Mode, Outcome, Progress, RunOptions};
 use mimic_learner::transfer::human::{

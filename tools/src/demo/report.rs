@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use mimic_daemon::config::DaemonConfig;
+use mimic_config::DaemonConfig;
 use mimic_learner::transfer::scenario::Constraint;
 use mimic_learner::transfer::scenes::SceneSetOptions;
 use serde_json::{Value, json};

@@ -1,4 +1,4 @@
-//! Failures of the client handles ([`crate::client::Client`] and the stream
+//! Failures of the client handles ([`Client`](crate::Client) and the stream
 //! handles of [`crate::streams`]), shared by both so that neither imports the
 //! other's.
 

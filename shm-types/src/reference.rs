@@ -23,7 +23,7 @@
 //! the goal takes one blend longer than its duration (waypoint `i` is passed
 //! half a blend later than `(i + 1) / n * duration`).
 
-use mimic_shm_types::{Joints, MAX_WAYPOINTS};
+use crate::{Joints, MAX_WAYPOINTS};
 
 /// Longest blend in and out of a goal, seconds.
 pub const MAX_BLEND_S: f64 = 0.25;

@@ -1,7 +1,7 @@
 //! Subscriptions to the daemon's other streams: the latest scene and
 //! configuration, the journal a recorder reads, and the camera frames.
 //!
-//! Each handle has its own iceoryx2 node and, like [`crate::client::Client`],
+//! Each handle has its own iceoryx2 node and, like [`Client`](crate::Client),
 //! is not `Send`: create it on the thread that uses it. Every message is
 //! checked (magic, version, sizes) before it is handed out.
 
@@ -13,9 +13,9 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use mimic_shm_types::services;
 use mimic_shm_types::{CommandRecord, FrameHeader, GoalEvent, StateSample};
 
-use crate::client_error::ClientError;
+use crate::contract::{CLIENT_NODE_NAME, node_name, service_name};
+use crate::error::ClientError;
 use crate::liveness::{CommandService, daemon_serves};
-use crate::names::{CLIENT_NODE_NAME, node_name, service_name};
 
 /// Longest single sleep while polling.
 const POLL: Duration = Duration::from_millis(1);

@@ -8,7 +8,7 @@
 //!
 //! ```no_run
 //! use std::time::Duration;
-//! use mimic_daemon::client::Client;
+//! use mimic_client::Client;
 //! use mimic_shm_types::CommandRequest;
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -38,9 +38,9 @@ use mimic_shm_types::{
     CommandReply, CommandRequest, ConfigSample, GoalEvent, GoalEventKind, SceneSample, StateSample,
 };
 
-pub use crate::client_error::ClientError;
+use crate::contract::{CLIENT_NODE_NAME, WAKE_DAEMON_GONE, node_name, service_name};
+use crate::error::ClientError;
 use crate::liveness::{CommandService, daemon_serves};
-use crate::names::{CLIENT_NODE_NAME, WAKE_DAEMON_GONE, node_name, service_name};
 
 /// How long opening a service may wait for one that is still being created.
 const OPEN_TIMEOUT: Duration = Duration::from_millis(200);

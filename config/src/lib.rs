@@ -1,7 +1,11 @@
-//! Daemon configuration: a TOML file plus command-line overrides.
+//! mimicd's configuration: a TOML file plus command-line overrides.
 //!
 //! Every value has a documented default; `mimicd --print-config` prints the
-//! effective configuration as TOML, which is also a valid config file.
+//! effective configuration as TOML, which is also a valid config file. The
+//! daemon publishes the same text on `<p>/config`, so its clients (the
+//! learner, the recorder, the demo) read a running daemon's settings with
+//! [`DaemonConfig::from_toml`] without linking the daemon.
+#![deny(missing_docs)]
 
 use std::path::Path;
 
@@ -9,7 +13,8 @@ use mimic_shm_types::Joints;
 use serde::{Deserialize, Serialize};
 
 /// Which clock paces the loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ClockKind {
     /// Absolute deadlines on the monotonic clock: sleep, then spin.
@@ -26,7 +31,8 @@ pub enum ClockKind {
 }
 
 /// Which backend the setpoints go to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
     /// The simulated RX90 (`mimic-sim`), in-process.
