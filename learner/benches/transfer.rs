@@ -10,7 +10,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use mimic_human::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, RunOptions};
-use mimic_learner::transfer::human::{ImageFitOptions, synthetic_image_model};
+use mimic_learner::transfer::human_task::{ImageFitOptions, synthetic_image_model};
 use mimic_learner::transfer::offline::CellConditions;
 use mimic_learner::transfer::reward::{self, RewardConfig};
 use mimic_learner::transfer::robot::TableObstacle;

@@ -19,7 +19,7 @@ use super::baselines::{CmaEs, RandomSearch};
 use super::engineered::{
     EngineeredConfig, JacobianLearner, hint_proposal, map_derivative, map_image, map_proposal,
 };
-use super::human::HumanError;
+use super::human_task::HumanTaskError;
 use super::memory::{RobotModel, Solution};
 use super::qlearn::TreeQLearner;
 use super::reward::{self, ImageCircle, ImageTask, RewardConfig, TableKeepOut, dist};
@@ -90,7 +90,7 @@ pub enum TransferError {
         /// The constraint's name.
         constraint: String,
         /// The cause.
-        source: HumanError,
+        source: HumanTaskError,
     },
     /// The calibration moves did not give a usable four-corner map.
     #[error("calibration: {0}")]
@@ -1155,7 +1155,7 @@ fn summarise(
 mod tests {
     use super::*;
     use crate::transfer::OfflineRobot;
-    use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
+    use crate::transfer::human_task::{ImageFitOptions, synthetic_image_model};
     use crate::transfer::scenario::obstacle_series;
     use mimic_human::synth::table::TableObstacleOptions;
 
@@ -1245,7 +1245,7 @@ mod tests {
             let plane_z = mimic_sim::EePlane::DEFAULT.z() + mimic_sim::Marker::default().offset;
             let table = TableObstacleOptions {
                 count: 300,
-                ..crate::transfer::human::spread_table_options()
+                ..crate::transfer::human_task::spread_table_options()
             };
             synthetic_image_model(&camera, plane_z, &table, &ImageFitOptions::default())
                 .expect("model")

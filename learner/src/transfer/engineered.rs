@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use crate::perception::FourCornerMap;
 
 use super::TrajectorySpec;
-use super::reward::{self, ImageTask, Similarity};
+use super::reward::{self, ImageTask, ShapeMeasure};
 use super::robot::{RobotError, TrialRobot};
 use super::search::{Context, Evaluator, Hint, Learner, TreeNode, robot_error};
 
@@ -369,7 +369,7 @@ impl Learner for JacobianLearner {
                     &best_image,
                     &j,
                     lambda,
-                    eval.config().similarity == Similarity::Shape,
+                    eval.config().similarity == ShapeMeasure::Shape,
                 )
             } else {
                 None

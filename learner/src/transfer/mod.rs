@@ -6,7 +6,7 @@
 //! - [`robot`]: the one interface to a robot a trajectory can be tried on, with
 //!   the offline ([`offline`]) and online ([`online`]) implementations.
 //! - [`reward`]: eq. 10, shape similarity and constraint satisfaction.
-//! - [`human`]: where the human trajectory in image space comes from (a human
+//! - [`human_task`]: where the human trajectory in image space comes from (a human
 //!   model trained in the image plane, or a CSV in pixels or table metres).
 //! - [`qlearn`]: the paper's tree Q-learning with its QDCS (Fig. 15), as
 //!   written (`--mode paper`).
@@ -27,7 +27,7 @@
 pub mod baselines;
 pub mod continual;
 pub mod engineered;
-pub mod human;
+pub mod human_task;
 pub mod memory;
 pub mod offline;
 pub mod online;
@@ -42,6 +42,6 @@ pub mod tree_es;
 
 pub use offline::OfflineRobot;
 pub use online::OnlineRobot;
-pub use reward::{ImageCircle, ImageTask, RewardConfig, Score, Similarity};
-pub use robot::{Observation, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth};
+pub use reward::{ImageCircle, ImageTask, RewardConfig, Score, ShapeMeasure};
+pub use robot::{RobotError, TableObstacle, TrialObservation, TrialOutcome, TrialRobot, Truth};
 pub use trajectory::TrajectorySpec;

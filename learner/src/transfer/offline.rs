@@ -74,7 +74,7 @@ use super::robot::{
     APPROACH_KEEP_M, OBSTACLE_HEIGHT_M, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth,
     fence_refusal, transit_via,
 };
-use super::{Observation, TrajectorySpec};
+use super::{TrajectorySpec, TrialObservation};
 
 /// Reference samples checked for reach per way point segment.
 const SAMPLES_PER_SEGMENT: usize = 4;
@@ -801,7 +801,7 @@ impl TrialRobot for OfflineRobot {
         self.last.before = before;
         self.last.start = approach;
         self.last.valid = true;
-        Ok(TrialOutcome::Executed(Observation { image }))
+        Ok(TrialOutcome::Executed(TrialObservation { image }))
     }
 
     fn set_obstacles(&mut self, obstacles: &[TableObstacle]) -> Result<(), RobotError> {
@@ -967,7 +967,7 @@ mod tests {
             .collect()
     }
 
-    fn executed(robot: &mut OfflineRobot, theta: &[f64]) -> Observation {
+    fn executed(robot: &mut OfflineRobot, theta: &[f64]) -> TrialObservation {
         match robot.try_trajectory(theta).expect("trial") {
             TrialOutcome::Executed(obs) => obs,
             other => panic!("refused: {other:?}"),

@@ -91,7 +91,7 @@ use super::robot::{
     APPROACH_KEEP_M, OBSTACLE_HEIGHT_M, RobotError, TableObstacle, TrialOutcome, TrialRobot, Truth,
     fence_refusal, goal_time_at, transit_via,
 };
-use super::{Observation, TrajectorySpec};
+use super::{TrajectorySpec, TrialObservation};
 use crate::perception::{
     MarkerTracker, RgbImage, TrackerConfig, WindowConfig, WindowCounts, WindowTracker,
 };
@@ -1123,7 +1123,7 @@ impl OnlineRobot {
             seen = image.iter().filter(|p| p.is_some()).count(),
             "trajectory watched"
         );
-        Ok(TrialOutcome::Executed(Observation { image }))
+        Ok(TrialOutcome::Executed(TrialObservation { image }))
     }
 
     /// Replaces this robot's obstacles in the daemon's scene.

@@ -9,8 +9,8 @@
 //!   order-preserving but timing-free distance: each robot way point against
 //!   the human path's point at the same fraction of the path's length, each
 //!   term robustly smoothed (`sqrt(d² + s²) - s`, quadratic near zero, linear
-//!   far away): [`Similarity::Shape`]. [`Similarity::Aligned`] compares way
-//!   point `i` with the human's point `i` in time; [`Similarity::Hausdorff`]
+//!   far away): [`ShapeMeasure::Shape`]. [`ShapeMeasure::Aligned`] compares way
+//!   point `i` with the human's point `i` in time; [`ShapeMeasure::Hausdorff`]
 //!   searches on the paper's measure.
 //! - `f2`, constraint satisfaction: the distances of the start and the end
 //!   point from the constraint's start and end (smoothed at the endpoint
@@ -98,7 +98,7 @@ pub struct ImageTask {
 /// Which shape similarity the search optimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum Similarity {
+pub enum ShapeMeasure {
     /// Time-aligned mean robust point distance: way point `i` against the
     /// human's point `i`.
     Aligned,
@@ -172,7 +172,7 @@ pub struct RewardConfig {
     /// the time-aligned targets asking a timing the 5 + 5 coefficients cannot
     /// follow; with shape 100 %, later constraints 1.7 trials on average; on
     /// the obstacle scenes of seeds 1-10 the two are equal).
-    pub similarity: Similarity,
+    pub similarity: ShapeMeasure,
     /// Smoothing scale `s` of the aligned distance, pixels: quadratic below
     /// it, linear above. Default 10 (measured: at 1, an L1-like sum of
     /// distances, the scalar-reward searches stall in kinked valleys; at 10-20
@@ -245,7 +245,7 @@ impl Default for RewardConfig {
         Self {
             shape_weight: 1.0,
             constraint_weight: 0.15,
-            similarity: Similarity::Shape,
+            similarity: ShapeMeasure::Shape,
             smoothing_px: 10.0,
             obstacle_weight: 1.0,
             unseen_px: 100.0,
@@ -494,8 +494,8 @@ pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardCon
         / n as f64;
     let hausdorff_px = hausdorff(&task.human, &seen);
     let shape_px = match config.similarity {
-        Similarity::Aligned => aligned,
-        Similarity::Shape if unseen == 0 => {
+        ShapeMeasure::Aligned => aligned,
+        ShapeMeasure::Shape if unseen == 0 => {
             let targets = at_arc_fractions(&task.human, &arc_fractions(&seen));
             seen.iter()
                 .zip(&targets)
@@ -503,8 +503,8 @@ pub fn score(task: &ImageTask, observed: &[Option<[f64; 2]>], config: &RewardCon
                 .sum::<f64>()
                 / n as f64
         }
-        Similarity::Shape => aligned,
-        Similarity::Hausdorff => hausdorff_px + config.unseen_px * unseen as f64 / n as f64,
+        ShapeMeasure::Shape => aligned,
+        ShapeMeasure::Hausdorff => hausdorff_px + config.unseen_px * unseen as f64 / n as f64,
     };
     let start_error_px = observed[0].map_or(f64::INFINITY, |p| dist(p, task.start));
     let end_error_px = observed[n - 1].map_or(f64::INFINITY, |p| dist(p, task.end));
@@ -736,7 +736,7 @@ mod tests {
             &t,
             &reversed,
             &RewardConfig {
-                similarity: Similarity::Hausdorff,
+                similarity: ShapeMeasure::Hausdorff,
                 ..config
             },
         );
@@ -811,9 +811,9 @@ mod tests {
             keep_out: None,
         };
         let shape = RewardConfig::default();
-        assert_eq!(shape.similarity, Similarity::Shape);
+        assert_eq!(shape.similarity, ShapeMeasure::Shape);
         let aligned = RewardConfig {
-            similarity: Similarity::Aligned,
+            similarity: ShapeMeasure::Aligned,
             ..shape
         };
         assert!(score(&task, &retimed, &shape).shape_px < 1e-9);

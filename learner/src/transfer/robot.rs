@@ -13,13 +13,13 @@ use mimic_shm_types::ReferencePath;
 
 /// Where the camera saw the marker along one executed trajectory.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
+pub struct TrialObservation {
     /// One entry per way point (N): the marker centre in the image, pixels, or
     /// `None` where it was not seen (out of view, occluded, not found).
     pub image: Vec<Option<[f64; 2]>>,
 }
 
-impl Observation {
+impl TrialObservation {
     /// Whether every way point was seen.
     pub fn complete(&self) -> bool {
         self.image.iter().all(Option::is_some)
@@ -35,7 +35,7 @@ impl Observation {
 #[derive(Debug, Clone, PartialEq)]
 pub enum TrialOutcome {
     /// The trajectory was executed and watched.
-    Executed(Observation),
+    Executed(TrialObservation),
     /// The robot refused it before moving (e.g. a way point out of reach);
     /// `reason` says why, `waypoint` which one when known.
     Refused {

@@ -34,7 +34,7 @@ use serde::Deserialize;
 use mimic_sim::{CameraConfig, SceneConfig, Workspace};
 
 use super::engineered::EngineeredConfig;
-use super::human::{CsvUnit, HumanError, HumanSource};
+use super::human_task::{CsvUnit, HumanSource, HumanTaskError};
 use super::qlearn::QLearnConfig;
 use super::reward::RewardConfig;
 use super::robot::TableObstacle;
@@ -77,7 +77,7 @@ pub enum ScenarioError {
         /// The file.
         file: String,
         /// The cause.
-        source: HumanError,
+        source: HumanTaskError,
     },
 }
 

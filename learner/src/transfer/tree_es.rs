@@ -610,7 +610,7 @@ mod obstacle_tests {
     use super::*;
     use crate::transfer::OfflineRobot;
     use crate::transfer::continual::{Mode, RunOptions, calibrate, image_task, run};
-    use crate::transfer::human::{ImageFitOptions, synthetic_image_model};
+    use crate::transfer::human_task::{ImageFitOptions, synthetic_image_model};
     use crate::transfer::reward::ImageTask;
     use crate::transfer::scenario::{Scenario, obstacle_series};
     use crate::transfer::search::{SolveResult, solve};

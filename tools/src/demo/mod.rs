@@ -27,7 +27,7 @@ use mimic_client::Client;
 use mimic_config::DaemonConfig;
 use mimic_human::model::HumanModel;
 use mimic_learner::transfer::continual::{self, Mode, Outcome, Progress, RunOptions};
-use mimic_learner::transfer::human::{
+use mimic_learner::transfer::human_task::{
     ImageFitOptions, spread_table_options, synthetic_image_model,
 };
 use mimic_learner::transfer::online::OnlineOptions;

@@ -109,7 +109,7 @@ pub enum Command {
     /// series: trials for the first and the later constraints, speed-up,
     /// solved fraction, trials per second.
     #[command(after_help = EXIT_CODES)]
-    TransferEval(crate::transfer::EvalArgs),
+    TransferEval(crate::transfer::TransferEvalArgs),
 }
 
 /// Points or chains.

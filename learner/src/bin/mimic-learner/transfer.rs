@@ -9,14 +9,14 @@ use anyhow::anyhow;
 use clap::Args;
 use mimic_human::synth::table::TableObstacleOptions;
 use mimic_learner::transfer::continual::{self, Mode, Progress, Report, RunOptions, TransferError};
-use mimic_learner::transfer::human::{CsvUnit, HumanSource};
-use mimic_learner::transfer::human::{
+use mimic_learner::transfer::human_task::{CsvUnit, HumanSource};
+use mimic_learner::transfer::human_task::{
     ImageFitOptions, spread_table_options, synthetic_image_model,
 };
 use mimic_learner::transfer::memory::RobotModel;
 use mimic_learner::transfer::offline::{CameraNudge, CellConditions};
 use mimic_learner::transfer::online::OnlineOptions;
-use mimic_learner::transfer::reward::{self, ImageTask, Similarity};
+use mimic_learner::transfer::reward::{self, ImageTask, ShapeMeasure};
 use mimic_learner::transfer::scenario::{Scenario, obstacle_series};
 use mimic_learner::transfer::scenes::{SceneSetOptions, draw_scene_set, shape_set};
 use mimic_learner::transfer::{
@@ -113,7 +113,7 @@ pub struct ImageModelArgs {
 
 /// `transfer-eval`.
 #[derive(Debug, Args)]
-pub struct EvalArgs {
+pub struct TransferEvalArgs {
     /// The seeds, `A..B` (B excluded) or `A..=B`: each draws its own scene set
     /// (with `--scenes spread`), camera noise and learner choices. Choose
     /// settings on 1..100 and report on 1000..1020 (EVALUATION.md).
@@ -156,7 +156,7 @@ pub struct EvalArgs {
     /// The shape similarity the search uses: `aligned` (default) or
     /// `hausdorff` (the paper's f1).
     #[arg(long, value_name = "S", default_value = "shape", value_parser = parse_similarity)]
-    pub similarity: Similarity,
+    pub similarity: ShapeMeasure,
     /// Worker threads (seeds run in parallel).
     #[arg(long, value_name = "T", default_value_t = 2)]
     pub threads: usize,
@@ -272,11 +272,11 @@ fn parse_numbers<const K: usize>(s: &str) -> std::result::Result<[f64; K], Strin
     Ok(out)
 }
 
-fn parse_similarity(s: &str) -> std::result::Result<Similarity, String> {
+fn parse_similarity(s: &str) -> std::result::Result<ShapeMeasure, String> {
     match s {
-        "aligned" => Ok(Similarity::Aligned),
-        "hausdorff" => Ok(Similarity::Hausdorff),
-        "shape" => Ok(Similarity::Shape),
+        "aligned" => Ok(ShapeMeasure::Aligned),
+        "hausdorff" => Ok(ShapeMeasure::Hausdorff),
+        "shape" => Ok(ShapeMeasure::Shape),
         other => Err(format!(
             "unknown similarity `{other}` (aligned, hausdorff or shape)"
         )),
@@ -732,7 +732,7 @@ struct ModeStats {
 }
 
 /// `mimic-learner transfer-eval`.
-pub fn eval(a: &EvalArgs) -> Result<()> {
+pub fn eval(a: &TransferEvalArgs) -> Result<()> {
     if a.constraints < 2 || a.threads == 0 || a.max_trials == 0 {
         return Err(usage(
             "--threads and --max-trials must be >= 1 and --constraints >= 2",

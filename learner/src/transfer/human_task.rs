@@ -137,7 +137,7 @@ pub const IMAGE_UNIT: &str = "px";
 /// Why a human trajectory cannot be had.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum HumanError {
+pub enum HumanTaskError {
     /// A file could not be read.
     #[error("{file}: {source}")]
     Io {
@@ -271,7 +271,7 @@ pub enum HumanError {
     Model(#[from] ModelError),
 }
 
-impl From<DemoError> for HumanError {
+impl From<DemoError> for HumanTaskError {
     fn from(e: DemoError) -> Self {
         Self::Csv(Box::new(e))
     }
@@ -341,12 +341,12 @@ pub enum HumanSource {
 
 impl HumanSource {
     /// A model source from the model file `path` ([`load_model`]).
-    pub fn from_model_file(path: &Path) -> Result<Self, HumanError> {
+    pub fn from_model_file(path: &Path) -> Result<Self, HumanTaskError> {
         load_model(path).map(|m| Self::Model(Box::new(m)))
     }
 
     /// A CSV source from `path` in `unit` ([`load_csv`]).
-    pub fn from_csv_file(path: &Path, unit: CsvUnit) -> Result<Self, HumanError> {
+    pub fn from_csv_file(path: &Path, unit: CsvUnit) -> Result<Self, HumanTaskError> {
         Ok(Self::Csv {
             demos: load_csv(path, unit)?,
             unit,
@@ -382,8 +382,8 @@ impl HumanSource {
     ///
     /// Errors, besides a bad `n`, start, end or obstacle: a start and end that
     /// coincide (nothing to place a path on); a CSV demo with fewer than 3
-    /// distinct points ([`HumanError::TooFewPoints`]) or whose first and last
-    /// points coincide ([`HumanError::EndsCoincide`]), each naming the file and
+    /// distinct points ([`HumanTaskError::TooFewPoints`]) or whose first and last
+    /// points coincide ([`HumanTaskError::EndsCoincide`]), each naming the file and
     /// the demo. A model's warnings (a constraint outside its training range)
     /// are logged.
     pub fn task(
@@ -394,15 +394,15 @@ impl HumanSource {
         obstacle: Option<ImageCircle>,
         map: &FourCornerMap,
         n: usize,
-    ) -> Result<ImageTask, HumanError> {
+    ) -> Result<ImageTask, HumanTaskError> {
         if !(2..=100_000).contains(&n) {
-            return Err(HumanError::BadRequest(format!(
+            return Err(HumanTaskError::BadRequest(format!(
                 "{n} way points asked for the human path; it needs 2..=100000"
             )));
         }
         for (what, p) in [("start", start_px), ("end", end_px)] {
             if !p.iter().all(|v| v.is_finite()) {
-                return Err(HumanError::BadRequest(format!(
+                return Err(HumanTaskError::BadRequest(format!(
                     "the {what} ({}, {}) is not finite",
                     p[0], p[1]
                 )));
@@ -411,7 +411,7 @@ impl HumanSource {
         if let Some(c) = obstacle
             && !(c.center.iter().all(|v| v.is_finite()) && c.radius.is_finite() && c.radius >= 0.0)
         {
-            return Err(HumanError::BadRequest(format!(
+            return Err(HumanTaskError::BadRequest(format!(
                 "the obstacle circle {:?} radius {} is not finite and non-negative",
                 c.center, c.radius
             )));
@@ -426,17 +426,19 @@ impl HumanSource {
                     Some(k) => k,
                     None if demos.len() == 1 => 0,
                     None => {
-                        return Err(HumanError::NoDemoIndex {
+                        return Err(HumanTaskError::NoDemoIndex {
                             count: demos.len(),
                             file: file.clone(),
                         });
                     }
                 };
-                let d = demos.get(index).ok_or_else(|| HumanError::DemoOutOfRange {
-                    index,
-                    count: demos.len(),
-                    file: file.clone(),
-                })?;
+                let d = demos
+                    .get(index)
+                    .ok_or_else(|| HumanTaskError::DemoOutOfRange {
+                        index,
+                        count: demos.len(),
+                        file: file.clone(),
+                    })?;
                 let points = d
                     .points
                     .iter()
@@ -445,7 +447,7 @@ impl HumanSource {
                         CsvUnit::Pixels => Ok([p.x, p.y]),
                         CsvUnit::Metres => {
                             map.to_image([p.x, p.y])
-                                .ok_or_else(|| HumanError::Unmappable {
+                                .ok_or_else(|| HumanTaskError::Unmappable {
                                     what: format!(
                                         "{file}: demo `{}` sample {i}, table point",
                                         d.id
@@ -457,13 +459,13 @@ impl HumanSource {
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 let placed = place_csv_path(&points, start_px, end_px).map_err(|e| match e {
-                    Unplaceable::TooFew(distinct) => HumanError::TooFewPoints {
+                    Unplaceable::TooFew(distinct) => HumanTaskError::TooFewPoints {
                         file: file.clone(),
                         demo: d.id.clone(),
                         distinct,
                         samples: points.len(),
                     },
-                    Unplaceable::EndsCoincide(at) => HumanError::EndsCoincide {
+                    Unplaceable::EndsCoincide(at) => HumanTaskError::EndsCoincide {
                         file: file.clone(),
                         demo: d.id.clone(),
                         at,
@@ -556,9 +558,9 @@ fn line_length(start: [f64; 2], end: [f64; 2]) -> Option<f64> {
 }
 
 /// Refuses a start and end a path cannot be placed on.
-fn check_ends_apart(start: [f64; 2], end: [f64; 2]) -> Result<f64, HumanError> {
+fn check_ends_apart(start: [f64; 2], end: [f64; 2]) -> Result<f64, HumanTaskError> {
     line_length(start, end).ok_or_else(|| {
-        HumanError::BadRequest(format!(
+        HumanTaskError::BadRequest(format!(
             "the start ({}, {}) and the end ({}, {}) px coincide: the human path is placed on them by rotation and scale, which needs them apart (give a constraint whose start and end differ)",
             start[0], start[1], end[0], end[1]
         ))
@@ -610,7 +612,7 @@ enum Unplaceable {
     /// Its first and last points coincide (where).
     EndsCoincide([f64; 2]),
     /// The request itself (start and end coincide).
-    Request(HumanError),
+    Request(HumanTaskError),
 }
 
 /// `points` placed on `start` and `end` by the similarity transform (rotation,
@@ -661,7 +663,7 @@ fn place_csv_path(
 /// The side of its start → end line the model's mean shape bulges to (its
 /// pass side), as the sign `obstacle_across` has there (+1 left on screen, −1
 /// right), or `None` when the mean shape is straight.
-fn pass_side(model: &HumanModel) -> Result<Option<f64>, HumanError> {
+fn pass_side(model: &HumanModel) -> Result<Option<f64>, HumanTaskError> {
     let b = vec![0.0; model.shape.pca.len()];
     let (s, e) = ([0.0, 0.0], [1.0, 0.0]);
     let placed = model.place(&b, &[Vector3::zeros()], &[Vector3::x()], None)?;
@@ -694,7 +696,7 @@ fn pass_side(model: &HumanModel) -> Result<Option<f64>, HumanError> {
 /// what 5 % of the training demos reached (the quantile, not the extreme, so
 /// that a few demos a hair over it by tracker noise or perspective do not
 /// count as covering that side).
-fn must_mirror(model: &HumanModel, rel: &RelativeObstacle) -> Result<bool, HumanError> {
+fn must_mirror(model: &HumanModel, rel: &RelativeObstacle) -> Result<bool, HumanTaskError> {
     let index = |name: &str| model.constraints.iter().position(|c| c.name == name);
     let (Some(ka), Some(kr)) = (
         index(RELATIVE_CONSTRAINTS[1]),
@@ -734,8 +736,8 @@ fn generate_path(
     end: [f64; 2],
     obstacle: Option<ImageCircle>,
     n: usize,
-) -> Result<(Vec<f64>, Vec<[f64; 2]>), HumanError> {
-    check_image_model(model).map_err(|problem| HumanError::NotImageModel {
+) -> Result<(Vec<f64>, Vec<[f64; 2]>), HumanTaskError> {
+    check_image_model(model).map_err(|problem| HumanTaskError::NotImageModel {
         what: "the model".into(),
         problem,
     })?;
@@ -761,14 +763,14 @@ fn generate_path(
                 None,
                 _,
             ) => {
-                return Err(HumanError::MissingConstraint {
+                return Err(HumanTaskError::MissingConstraint {
                     name: name.to_owned(),
                     why: "but the scenario gives no obstacle".into(),
                     known,
                 });
             }
             ("obstacle_along" | "obstacle_across" | "obstacle_radius", Some(_), None) => {
-                return Err(HumanError::BadRequest(format!(
+                return Err(HumanTaskError::BadRequest(format!(
                     "the start ({}, {}) and the end ({}, {}) px coincide: the obstacle cannot be described relative to the line between them",
                     start[0], start[1], end[0], end[1]
                 )));
@@ -776,7 +778,7 @@ fn generate_path(
             // Endpoint-bound: the model takes them from the start and end.
             ("start_x" | "start_y" | "end_x" | "end_y", _, _) => continue,
             _ => {
-                return Err(HumanError::MissingConstraint {
+                return Err(HumanTaskError::MissingConstraint {
                     name: name.to_owned(),
                     why: "which a transfer scenario cannot give (it gives the start and end and the obstacle circle, as obstacle_along, obstacle_across, obstacle_radius relative to the line between them, or as obstacle_u, obstacle_v, obstacle_r in pixels)".into(),
                     known,
@@ -810,7 +812,7 @@ fn generate_path(
                 })
                 .collect(),
         )),
-        Trajectory::Chain(_) => Err(HumanError::NotImageModel {
+        Trajectory::Chain(_) => Err(HumanTaskError::NotImageModel {
             what: "the model".into(),
             problem: "it generated a chain".into(),
         }),
@@ -863,11 +865,11 @@ pub fn project_obstacle(
     x: f64,
     y: f64,
     r: f64,
-) -> Result<ImageCircle, HumanError> {
+) -> Result<ImageCircle, HumanTaskError> {
     let project = |px: f64, py: f64, what: &str| {
         camera
             .project([px, py, plane_z])
-            .ok_or_else(|| HumanError::Unmappable {
+            .ok_or_else(|| HumanTaskError::Unmappable {
                 what: what.to_owned(),
                 x: px,
                 y: py,
@@ -903,11 +905,11 @@ pub fn image_demos(
     plane_z: f64,
     demos: &[PointDemo],
     constraints: &ConstraintTable,
-) -> Result<(Vec<PointDemo>, ConstraintTable), HumanError> {
+) -> Result<(Vec<PointDemo>, ConstraintTable), HumanTaskError> {
     let mut out = Vec::with_capacity(demos.len());
     for d in demos {
         if d.dim != 2 {
-            return Err(HumanError::NotPlanar {
+            return Err(HumanTaskError::NotPlanar {
                 demo: d.id.clone(),
                 dim: d.dim,
             });
@@ -920,7 +922,7 @@ pub fn image_demos(
                 camera
                     .project([p.x, p.y, plane_z])
                     .map(|[u, v]| Vector3::new(u, v, 0.0))
-                    .ok_or_else(|| HumanError::Unmappable {
+                    .ok_or_else(|| HumanTaskError::Unmappable {
                         what: format!("demo `{}` sample {i}", d.id),
                         x: p.x,
                         y: p.y,
@@ -968,7 +970,7 @@ pub fn image_demos(
                 .zip(&cols)
                 .find(|(_, c)| c.is_none())
                 .map_or("obstacle_x", |(n, _)| *n);
-            return Err(HumanError::MissingColumn {
+            return Err(HumanTaskError::MissingColumn {
                 source_name: constraints.source.clone(),
                 column: missing.to_owned(),
                 needed: TABLE_CONSTRAINTS.join(","),
@@ -1016,15 +1018,15 @@ impl Default for ImageFitOptions {
 /// a seed.
 ///
 /// Errors: a demo that is not 2-D, missing columns, a demo without a row, a
-/// demo whose first and last points coincide ([`HumanError::EndsCoincide`]),
+/// demo whose first and last points coincide ([`HumanTaskError::EndsCoincide`]),
 /// and the fit's own.
 pub fn fit_image_model(
     demos: &[PointDemo],
     constraints: &ConstraintTable,
     opts: &ImageFitOptions,
-) -> Result<HumanModel, HumanError> {
+) -> Result<HumanModel, HumanTaskError> {
     if let Some(d) = demos.iter().find(|d| d.dim != 2) {
-        return Err(HumanError::NotPlanar {
+        return Err(HumanTaskError::NotPlanar {
             demo: d.id.clone(),
             dim: d.dim,
         });
@@ -1037,7 +1039,7 @@ pub fn fit_image_model(
 fn relative_table(
     demos: &[PointDemo],
     constraints: &ConstraintTable,
-) -> Result<ConstraintTable, HumanError> {
+) -> Result<ConstraintTable, HumanTaskError> {
     let names: Vec<String> = RELATIVE_CONSTRAINTS
         .iter()
         .map(|n| (*n).to_owned())
@@ -1062,7 +1064,7 @@ fn relative_table(
         cols.push(
             constraints
                 .column(name)
-                .ok_or_else(|| HumanError::MissingColumn {
+                .ok_or_else(|| HumanTaskError::MissingColumn {
                     source_name: constraints.source.clone(),
                     column: name.to_owned(),
                     needed: format!(
@@ -1078,7 +1080,7 @@ fn relative_table(
     let mut values = Vec::with_capacity(demos.len());
     for (d, row) in demos.iter().zip(&rows) {
         let (Some(first), Some(last)) = (d.points.first(), d.points.last()) else {
-            return Err(HumanError::TooFewPoints {
+            return Err(HumanTaskError::TooFewPoints {
                 file: constraints.source.clone(),
                 demo: d.id.clone(),
                 distinct: 0,
@@ -1090,7 +1092,7 @@ fn relative_table(
             radius: row[cols[2]],
         };
         let rel = RelativeObstacle::of([first.x, first.y], [last.x, last.y], circle).ok_or_else(
-            || HumanError::EndsCoincide {
+            || HumanTaskError::EndsCoincide {
                 file: constraints.source.clone(),
                 demo: d.id.clone(),
                 at: [first.x, first.y],
@@ -1115,7 +1117,7 @@ fn fit_points_model(
     demos: &[PointDemo],
     table: &ConstraintTable,
     opts: &ImageFitOptions,
-) -> Result<HumanModel, HumanError> {
+) -> Result<HumanModel, HumanTaskError> {
     let fit = FitOptions {
         shape: ShapeOptions {
             samples: opts.samples,
@@ -1172,7 +1174,7 @@ pub fn synthetic_image_model(
     plane_z: f64,
     table: &TableObstacleOptions,
     fit: &ImageFitOptions,
-) -> Result<HumanModel, HumanError> {
+) -> Result<HumanModel, HumanTaskError> {
     let (demos, constraints) = table::table_obstacle_demos(table)?;
     let (images, image_constraints) = image_demos(camera, plane_z, &demos, &constraints)?;
     let (kept, kept_constraints) = clear_demos(&images, &image_constraints)?;
@@ -1220,7 +1222,7 @@ pub const DEMO_CLEARANCE_PX: f64 = 2.0;
 fn clear_demos(
     demos: &[PointDemo],
     constraints: &ConstraintTable,
-) -> Result<(Vec<PointDemo>, ConstraintTable), HumanError> {
+) -> Result<(Vec<PointDemo>, ConstraintTable), HumanTaskError> {
     let cols: Option<Vec<usize>> = IMAGE_CONSTRAINTS
         .iter()
         .map(|n| constraints.column(n))
@@ -1272,17 +1274,17 @@ pub fn check_image_model(model: &HumanModel) -> Result<(), String> {
 
 /// Reads a human model from the JSON file `path` and checks it is a 2-D point
 /// model in pixels ([`check_image_model`]).
-pub fn load_model(path: &Path) -> Result<HumanModel, HumanError> {
+pub fn load_model(path: &Path) -> Result<HumanModel, HumanTaskError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| HumanError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| HumanTaskError::Io {
         file: file.clone(),
         source,
     })?;
-    let model = HumanModel::from_json(&text).map_err(|source| HumanError::ModelFile {
+    let model = HumanModel::from_json(&text).map_err(|source| HumanTaskError::ModelFile {
         file: file.clone(),
         source,
     })?;
-    check_image_model(&model).map_err(|problem| HumanError::NotImageModel {
+    check_image_model(&model).map_err(|problem| HumanTaskError::NotImageModel {
         what: file.clone(),
         problem,
     })?;
@@ -1299,7 +1301,7 @@ pub fn load_model(path: &Path) -> Result<HumanModel, HumanError> {
 
 /// Reads the human paths of CSV file `path` in `unit` (the rule is on
 /// [`CsvUnit`]); times must be given (see [`load_csv_with`] for a frame rate).
-pub fn load_csv(path: &Path, unit: CsvUnit) -> Result<Vec<PointDemo>, HumanError> {
+pub fn load_csv(path: &Path, unit: CsvUnit) -> Result<Vec<PointDemo>, HumanTaskError> {
     load_csv_with(path, unit, &ReadOptions::default())
 }
 
@@ -1309,9 +1311,9 @@ pub fn load_csv_with(
     path: &Path,
     unit: CsvUnit,
     opts: &ReadOptions,
-) -> Result<Vec<PointDemo>, HumanError> {
+) -> Result<Vec<PointDemo>, HumanTaskError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| HumanError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| HumanTaskError::Io {
         file: file.clone(),
         source,
     })?;
@@ -1332,8 +1334,8 @@ fn read_csv_text(
     file: &str,
     unit: CsvUnit,
     opts: &ReadOptions,
-) -> Result<Vec<PointDemo>, HumanError> {
-    let content = |problem: String| HumanError::CsvContent {
+) -> Result<Vec<PointDemo>, HumanTaskError> {
+    let content = |problem: String| HumanTaskError::CsvContent {
         file: file.to_owned(),
         problem,
     };
@@ -1401,7 +1403,7 @@ fn read_csv_text(
                 _ => {}
             }
         }
-        HumanError::from(e)
+        HumanTaskError::from(e)
     })?;
     if let Some(d) = demos.iter().find(|d| d.dim != 2) {
         return Err(content(format!(
@@ -1955,7 +1957,7 @@ mod tests {
                 .task(Some(index), [0.0, 0.0], [10.0, 0.0], None, &map, 5)
                 .expect_err(id);
             match &e {
-                HumanError::TooFewPoints {
+                HumanTaskError::TooFewPoints {
                     file: f,
                     demo,
                     distinct: got,
@@ -1976,7 +1978,7 @@ mod tests {
             .task(Some(3), [0.0, 0.0], [10.0, 0.0], None, &map, 5)
             .expect_err("loop");
         assert!(
-            matches!(&e, HumanError::EndsCoincide { demo, at, .. } if demo == "loop" && *at == [10.0, 10.0]),
+            matches!(&e, HumanTaskError::EndsCoincide { demo, at, .. } if demo == "loop" && *at == [10.0, 10.0]),
             "{e}"
         );
         let e = e.to_string();
