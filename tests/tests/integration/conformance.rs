@@ -38,7 +38,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::net::SocketAddr;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::RwLockWriteGuard;
 use std::time::{Duration, Instant};
 
 use mimic_client::Client;
@@ -68,11 +68,10 @@ const DELAY_CYCLES: f64 = 4.0;
 /// 0.13 rad/s.
 const FRAGILE_LIMIT_RAD: f64 = 1e-3;
 
-/// One at a time: each test runs a 1 kHz realtime loop.
-fn serial() -> MutexGuard<'static, ()> {
-    static LOCK: Mutex<()> = Mutex::new(());
-    LOCK.lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
+/// One at a time, and with no other test of the binary beside it: each test
+/// runs a 1 kHz realtime loop.
+fn serial() -> RwLockWriteGuard<'static, ()> {
+    mimic_test_support::exclusive()
 }
 
 /// A backend under test: a running `mimicd` with that backend behind it.

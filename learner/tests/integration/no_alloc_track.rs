@@ -5,47 +5,12 @@
 //! `find_blobs` into a vector with room for its answer.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
 use mimic_learner::perception::{
     HueThreshold, MarkerTracker, RgbImage, TrackStatus, TrackerConfig,
 };
 
-mod support {
-    pub mod synth;
-}
-use support::synth::{BLUE, Canvas, GREEN};
-
-struct Counting;
-
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use crate::synth::{BLUE, Canvas, GREEN};
+use mimic_test_support::count_allocations;
 
 #[test]
 fn tracking_allocates_nothing_per_frame() {
@@ -98,18 +63,16 @@ fn tracking_allocates_nothing_per_frame() {
     let reserved = tracker.scratch_capacity_bytes();
 
     let mut statuses = [0u32; 6];
-    ALLOCATIONS.store(0, Ordering::Relaxed);
-    COUNTING.store(true, Ordering::Relaxed);
-    for k in 0..60 {
-        let image = &images[k % images.len()];
-        let obs = tracker.track(image);
-        statuses[obs.status as usize] += 1;
-        tracker
-            .find_blobs(image, &HueThreshold::BLUE, 4, &mut blobs)
-            .unwrap();
-    }
-    COUNTING.store(false, Ordering::Relaxed);
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed);
+    let ((), allocations) = count_allocations(|| {
+        for k in 0..60 {
+            let image = &images[k % images.len()];
+            let obs = tracker.track(image);
+            statuses[obs.status as usize] += 1;
+            tracker
+                .find_blobs(image, &HueThreshold::BLUE, 4, &mut blobs)
+                .unwrap();
+        }
+    });
     assert_eq!(allocations, 0, "allocations in 60 frames");
     assert_eq!(tracker.scratch_capacity_bytes(), reserved);
 

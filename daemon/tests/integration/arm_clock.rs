@@ -9,8 +9,6 @@
 // `allow-unwrap-in-tests` covers only the test functions themselves.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -23,45 +21,9 @@ use mimic_daemon::udp_backend::{UdpBackend, UdpSettings};
 use mimic_shm_types::{CommandRequest, GoalEventKind};
 use mimic_sim::SimConfig;
 use mimic_sim::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
+use mimic_test_support::count_allocations;
 
 // ---------------------------------------------------------------------------
-// Counting allocator: counts allocations of the current thread while enabled.
-
-struct CountingAlloc;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note_alloc() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_alloc();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
 
 // ---------------------------------------------------------------------------
 // Set-up.
@@ -211,6 +173,7 @@ fn assert_cycles_track_states(from: Mark, to: Mark, log: &str) {
 
 #[test]
 fn one_cycle_per_state_and_no_allocation_in_the_wait() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(1000);
     let period = Duration::from_millis(1);
     let mut backend = UdpBackend::new(UdpSettings {
@@ -225,14 +188,13 @@ fn one_cycle_per_state_and_no_allocation_in_the_wait() {
     let mut clock = Clock::Arm(ArmClock::new(period, Duration::from_micros(100)));
     let sent_at_start = emulator.stats().states_sent;
     let cycles = 1000u64;
-    COUNTING.with(|c| c.set(true));
-    for _ in 0..cycles {
-        let measured = backend.read().unwrap();
-        backend.write(&measured.joints, 0.001).unwrap();
-        let _ = clock.wait_for(true, &mut backend);
-    }
-    COUNTING.with(|c| c.set(false));
-    let allocs = ALLOCS.with(Cell::get);
+    let ((), allocs) = count_allocations(|| {
+        for _ in 0..cycles {
+            let measured = backend.read().unwrap();
+            backend.write(&measured.joints, 0.001).unwrap();
+            let _ = clock.wait_for(true, &mut backend);
+        }
+    });
     let sent = emulator.stats().states_sent - sent_at_start;
     let stats = backend.link_stats();
     assert_eq!(allocs, 0, "{allocs} allocations in {cycles} cycles");
@@ -254,6 +216,7 @@ fn one_cycle_per_state_and_no_allocation_in_the_wait() {
 
 #[test]
 fn mimicd_on_the_arm_clock_runs_a_plane_move_in_step_with_the_arm() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(1000);
     let mut daemon = Daemon::spawn("1khz", emulator.local_addr(), &[]);
     let mut client = daemon.connect();
@@ -289,6 +252,7 @@ fn mimicd_on_the_arm_clock_runs_a_plane_move_in_step_with_the_arm() {
 
 #[test]
 fn a_4ms_arm_paces_mimicd_at_250_hz() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(4000);
     let mut daemon = Daemon::spawn("250hz", emulator.local_addr(), &["--rate-hz", "250"]);
     let mut client = daemon.connect();
@@ -312,6 +276,7 @@ fn a_4ms_arm_paces_mimicd_at_250_hz() {
 
 #[test]
 fn an_arm_at_another_period_is_refused_at_the_handshake() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(4000);
     // rate_hz 1000 (the default) against a 4 ms arm.
     let mut daemon = Daemon::spawn("mismatch", emulator.local_addr(), &[]);
@@ -327,6 +292,7 @@ fn an_arm_at_another_period_is_refused_at_the_handshake() {
 
 #[test]
 fn the_arm_clock_needs_the_udp_backend() {
+    let _exclusive = mimic_test_support::exclusive();
     let out = Command::new(env!("CARGO_BIN_EXE_mimicd"))
         .args(["--clock", "arm", "--print-config"])
         .output()

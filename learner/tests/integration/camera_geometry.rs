@@ -12,7 +12,7 @@
 //!   the camera model and for corners found by tracking the rendered marker.
 //!
 //! The numbers are printed; see them with
-//! `cargo test -p mimic-learner --test camera_geometry -- --nocapture`.
+//! `cargo test -p mimic-learner --test integration camera_geometry -- --nocapture`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use mimic_learner::perception::{

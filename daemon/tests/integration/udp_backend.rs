@@ -11,8 +11,6 @@
 // `allow-unwrap-in-tests` covers only the test functions themselves.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::net::{SocketAddr, UdpSocket};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -25,45 +23,10 @@ use mimic_shm_types::udp::{self, MAX_PACKET, Packet};
 use mimic_shm_types::{CommandRequest, FaultCode, GoalEventKind, Joints};
 use mimic_sim::SimConfig;
 use mimic_sim::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
+use mimic_test_support::count_allocations;
 
 // ---------------------------------------------------------------------------
 // Counting allocator: counts allocations of the current thread while enabled.
-
-struct CountingAlloc;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note_alloc() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_alloc();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
 
 // ---------------------------------------------------------------------------
 // Set-up.
@@ -280,6 +243,7 @@ fn smooth(start: &Joints, delta: f64, k: usize, n: usize) -> Joints {
 
 #[test]
 fn start_measures_the_emulators_joints() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(loopback_any());
     let (mut c, initial) = Cycler::start(emulator.local_addr());
     assert!(
@@ -307,6 +271,7 @@ fn start_measures_the_emulators_joints() {
 
 #[test]
 fn no_arm_gives_a_clear_error() {
+    let _exclusive = mimic_test_support::exclusive();
     // A bound socket that never answers.
     let silent = UdpSocket::bind(loopback_any()).unwrap();
     let mut s = settings(silent.local_addr().unwrap());
@@ -320,6 +285,7 @@ fn no_arm_gives_a_clear_error() {
 
 #[test]
 fn setpoints_move_the_arm_within_the_servo_lag() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(loopback_any());
     let (mut c, initial) = Cycler::start(emulator.local_addr());
     let q0 = initial.joints;
@@ -356,6 +322,7 @@ fn setpoints_move_the_arm_within_the_servo_lag() {
 
 #[test]
 fn rogue_damaged_replayed_and_foreign_packets_are_counted_and_ignored() {
+    let _exclusive = mimic_test_support::exclusive();
     let (mut r, initial) = Relayed::start();
     let q = initial.joints;
     for _ in 0..50 {
@@ -424,6 +391,7 @@ fn rogue_damaged_replayed_and_foreign_packets_are_counted_and_ignored() {
 
 #[test]
 fn a_silent_link_faults_after_max_lost_cycles_and_reset_resumes() {
+    let _exclusive = mimic_test_support::exclusive();
     let (mut r, initial) = Relayed::start();
     let q = initial.joints;
     for _ in 0..50 {
@@ -503,6 +471,7 @@ fn a_silent_link_faults_after_max_lost_cycles_and_reset_resumes() {
 
 #[test]
 fn a_stopped_emulator_faults_and_a_restarted_one_resumes() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(loopback_any());
     let addr = emulator.local_addr();
     let (mut c, initial) = Cycler::start(addr);
@@ -560,6 +529,7 @@ fn a_stopped_emulator_faults_and_a_restarted_one_resumes() {
 
 #[test]
 fn read_and_write_do_not_allocate() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(loopback_any());
     let (mut c, initial) = Cycler::start(emulator.local_addr());
     let q0 = initial.joints;
@@ -568,16 +538,15 @@ fn read_and_write_do_not_allocate() {
     }
     let rogue = UdpSocket::bind(loopback_any()).unwrap();
     let local = c.backend.local_addr().unwrap();
-    COUNTING.with(|on| on.set(true));
-    for k in 0..1000 {
-        if k % 100 == 0 {
-            // The drop paths too.
-            rogue.send_to(b"garbage", local).unwrap();
+    let ((), allocs) = count_allocations(|| {
+        for k in 0..1000 {
+            if k % 100 == 0 {
+                // The drop paths too.
+                rogue.send_to(b"garbage", local).unwrap();
+            }
+            c.cycle(&smooth(&q0, 0.05, k, 1000)).unwrap();
         }
-        c.cycle(&smooth(&q0, 0.05, k, 1000)).unwrap();
-    }
-    COUNTING.with(|on| on.set(false));
-    let allocs = ALLOCS.with(Cell::get);
+    });
     assert_eq!(allocs, 0, "{allocs} allocations in 1000 cycles");
     assert!(c.backend.link_stats().rejected >= 10);
     c.backend.stop();
@@ -586,6 +555,7 @@ fn read_and_write_do_not_allocate() {
 
 #[test]
 fn mimicd_with_the_udp_backend_runs_a_plane_move() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(loopback_any());
     let prefix = format!("udp-test-{}", std::process::id());
     let log = std::env::temp_dir().join(format!("mimic-{prefix}.log"));

@@ -147,6 +147,7 @@ fn plane_point(rng: &mut ChaCha8Rng) -> [f64; 2] {
 
 #[test]
 fn thousand_random_goals_keep_every_limit_and_arrive() {
+    let _shared = mimic_test_support::shared();
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0001);
     let mut h = Harness::new();
     let home = h.c.setpoint().position;
@@ -247,6 +248,7 @@ fn thousand_random_goals_keep_every_limit_and_arrive() {
 
 #[test]
 fn slow_waypoint_goals_pass_within_two_millimetres_of_every_waypoint() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     let square = [
         [0.55, -0.1],
@@ -281,6 +283,7 @@ fn slow_waypoint_goals_pass_within_two_millimetres_of_every_waypoint() {
 
 #[test]
 fn stop_brakes_to_rest_and_estop_blocks_motion_until_reset() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     let req = CommandRequest::plane_move(1, 1.0, &[[0.8, 0.3]]).unwrap();
     h.cycle(Some(&req));
@@ -319,6 +322,7 @@ fn stop_brakes_to_rest_and_estop_blocks_motion_until_reset() {
 
 #[test]
 fn unreachable_and_out_of_range_goals_are_rejected_with_their_index() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     let far = CommandRequest::plane_move(1, 1.0, &[[0.6, 0.0], [1.5, 0.0]]).unwrap();
     let r = h.cycle(Some(&far)).unwrap().outcome().unwrap_err();
@@ -338,6 +342,7 @@ fn unreachable_and_out_of_range_goals_are_rejected_with_their_index() {
 
 #[test]
 fn dct_plane_goal_decodes_and_arrives_at_its_last_sample() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     // A path from (0.55, -0.2) to (0.75, 0.2) with a bulge, 20 samples, 5 coefficients.
     let n = 20;
@@ -368,6 +373,7 @@ fn dct_plane_goal_decodes_and_arrives_at_its_last_sample() {
 
 #[test]
 fn a_backend_fault_brakes_latches_and_reset_restarts_from_the_measured_arm() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     let req = CommandRequest::plane_move(1, 2.0, &[[0.75, 0.2]]).unwrap();
     h.cycle(Some(&req));
@@ -413,6 +419,7 @@ fn a_backend_fault_brakes_latches_and_reset_restarts_from_the_measured_arm() {
 
 #[test]
 fn reset_right_after_an_estop_keeps_the_setpoint_when_the_arm_only_lags() {
+    let _shared = mimic_test_support::shared();
     let mut h = Harness::new();
     h.cycle(Some(
         &CommandRequest::plane_move(1, 2.0, &[[0.75, 0.2]]).unwrap(),

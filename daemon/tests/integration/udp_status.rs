@@ -175,6 +175,7 @@ fn wait_state(
 
 #[test]
 fn the_udp_links_counters_arm_status_and_loss_reach_the_state_stream() {
+    let _exclusive = mimic_test_support::exclusive();
     let emulator = Emulator::spawn(
         "127.0.0.1:0".parse().unwrap(),
         EmulatorConfig {

@@ -91,6 +91,7 @@ fn expect_rejected(client: &mut Client, req: &CommandRequest, reason: RejectReas
 
 #[test]
 fn estop_rejects_motion_until_reset() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("estop_reset").unwrap();
     let mut client = daemon.client().unwrap();
     let mut audit = LimitAudit::new();
@@ -168,6 +169,7 @@ fn estop_rejects_motion_until_reset() {
 /// starts a 12 s move, prints `READY <goal id>` and waits to be killed.
 #[test]
 fn child_process_entry() {
+    let _shared = mimic_test_support::shared();
     let Ok(role) = std::env::var(CHILD_ENV) else {
         return;
     };
@@ -186,10 +188,11 @@ fn child_process_entry() {
 
 #[test]
 fn client_killed_mid_motion_leaves_the_daemon_healthy() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("client_killed").unwrap();
     let role = format!("client:{}", daemon.prefix());
     let child = ChildProcess::spawn(
-        "child_process_entry",
+        &mimic_test_support::test_name(module_path!(), "child_process_entry"),
         CHILD_ENV,
         &role,
         Duration::from_secs(20),
@@ -256,6 +259,7 @@ fn client_killed_mid_motion_leaves_the_daemon_healthy() {
 
 #[test]
 fn daemon_killed_with_sigkill_restarts_on_the_same_prefix() {
+    let _shared = mimic_test_support::shared();
     let mut first = Daemon::start("daemon_killed").unwrap();
     let prefix = first.prefix().to_owned();
     let mut old_client = first.client().unwrap();
@@ -300,6 +304,7 @@ fn daemon_killed_with_sigkill_restarts_on_the_same_prefix() {
 
 #[test]
 fn sigterm_during_a_move_brakes_to_rest_and_exits_0() {
+    let _shared = mimic_test_support::shared();
     let mut daemon = Daemon::start("sigterm").unwrap();
     let mut client = daemon.client().unwrap();
     let mut audit = LimitAudit::new();

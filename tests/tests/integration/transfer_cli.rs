@@ -60,6 +60,7 @@ fn json(out: &std::process::Output) -> serde_json::Value {
 
 #[test]
 fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint() {
+    let _shared = mimic_test_support::shared();
     let dir = workdir("online");
     let scenario = scenario(&dir, "");
     let daemon = Daemon::start("transfer-cli").unwrap();
@@ -157,6 +158,7 @@ fn the_learner_process_teaches_the_daemon_a_scenario_and_feeds_a_new_constraint(
 
 #[test]
 fn a_daemon_that_dies_mid_run_is_a_clear_error_and_the_robot_model_is_left_intact() {
+    let _shared = mimic_test_support::shared();
     let dir = workdir("gone");
     // The paper's learner needs hundreds of trials: the run is still going
     // when the daemon is killed.

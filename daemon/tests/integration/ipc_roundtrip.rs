@@ -10,12 +10,10 @@
 // `allow-unwrap-in-tests` covers only the test functions themselves.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
@@ -27,64 +25,10 @@ use mimic_shm_types::{
     AbortReason, CommandKind, CommandReply, CommandRequest, GoalEvent, GoalEventKind, Header,
     StateSample,
 };
+use mimic_test_support::{count_allocations, trace_next_allocations};
 
 // ---------------------------------------------------------------------------
 // Counting allocator: counts allocations of the current thread while enabled.
-
-struct CountingAlloc;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note_alloc() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
-            if TRACE_LEFT.load(Ordering::Relaxed) > 0 {
-                TRACE_LEFT.fetch_sub(1, Ordering::Relaxed);
-                on.set(false);
-                eprintln!("ALLOC at\n{}", std::backtrace::Backtrace::force_capture());
-                on.set(true);
-            }
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_alloc();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_alloc();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-/// Backtraces still to print for counted allocations (`MIMIC_ALLOC_TRACE=<n>`
-/// when running `per_cycle_allocations`: a diagnostic, off by default).
-static TRACE_LEFT: AtomicU32 = AtomicU32::new(0);
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-/// Runs `f` and returns the number of allocations it made on this thread.
-fn allocations<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = ALLOCS.with(Cell::get);
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    (r, ALLOCS.with(Cell::get) - before)
-}
 
 // ---------------------------------------------------------------------------
 // A test daemon: serves commands, publishes state and goal events.
@@ -241,6 +185,7 @@ fn move_request(client: &mut Client) -> CommandRequest {
 /// `client:<prefix>`; then prints `READY` and runs until killed.
 #[test]
 fn child_process_entry() {
+    let _shared = mimic_test_support::shared();
     let Ok(role) = std::env::var("MIMIC_IPC_CHILD") else {
         return;
     };
@@ -276,7 +221,7 @@ impl ChildProcess {
         let mut child = Command::new(std::env::current_exe().unwrap())
             .args([
                 "--exact",
-                "child_process_entry",
+                &mimic_test_support::test_name(module_path!(), "child_process_entry"),
                 "--nocapture",
                 "--test-threads=1",
             ])
@@ -320,6 +265,7 @@ impl Drop for ChildProcess {
 
 #[test]
 fn request_reply_state_and_events_round_trip() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("roundtrip");
     let daemon = TestDaemon::spawn(&p, PortConfig::default());
     assert!(daemon_alive(&p));
@@ -375,6 +321,7 @@ fn request_reply_state_and_events_round_trip() {
 
 #[test]
 fn connect_without_daemon_fails_fast_with_no_daemon() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("nobody");
     let t = Instant::now();
     let err = Client::connect(&p).unwrap_err();
@@ -400,6 +347,7 @@ fn connect_without_daemon_fails_fast_with_no_daemon() {
 
 #[test]
 fn second_daemon_on_the_same_prefix_is_rejected() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("twice");
     let _first = DaemonPorts::open(&p, &PortConfig::default()).unwrap();
     let err = DaemonPorts::open(&p, &PortConfig::default()).unwrap_err();
@@ -417,6 +365,7 @@ fn second_daemon_on_the_same_prefix_is_rejected() {
 
 #[test]
 fn daemon_restarts_after_sigkill() {
+    let _shared = mimic_test_support::shared();
     // 1. A daemon is killed while nobody else uses the services: a new daemon
     //    opens the prefix (the dead node's services are removed).
     let p = prefix("restart");
@@ -453,6 +402,7 @@ fn daemon_restarts_after_sigkill() {
 
 #[test]
 fn sigkilled_clients_do_not_use_up_client_slots() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("deadclients");
     let config = PortConfig {
         max_clients: 2,
@@ -503,11 +453,12 @@ fn sigkilled_clients_do_not_use_up_client_slots() {
 
 #[test]
 fn per_cycle_allocations() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("alloc");
     let trace = std::env::var("MIMIC_ALLOC_TRACE")
         .ok()
         .and_then(|v| v.parse().ok());
-    TRACE_LEFT.store(trace.unwrap_or(0), Ordering::Relaxed);
+    trace_next_allocations(trace.unwrap_or(0));
     let measuring = Arc::new(AtomicBool::new(false));
     let stop = Arc::new(AtomicBool::new(false));
     let (ready_tx, ready_rx) = mpsc::channel();
@@ -525,19 +476,19 @@ fn per_cycle_allocations() {
             let mut cycle = 0u64;
             while !stop.load(Ordering::Relaxed) {
                 let on = measuring.load(Ordering::Relaxed);
-                let (handled, n) = allocations(|| {
+                let (handled, n) = count_allocations(|| {
                     ports.serve_commands(4, |req| {
                         CommandReply::accepted(req.request_id, req.request_id + 1, cycle)
                     })
                 });
-                let (_, n_event) = allocations(|| {
+                let (_, n_event) = count_allocations(|| {
                     if handled > 0 {
                         let e = goal_event(GoalEventKind::Started, cycle, cycle, cycle);
                         ports.publish_event(&e);
                     }
                 });
                 let sample = state_sample(cycle, 0);
-                let (_, n_state) = allocations(|| ports.publish_state(&sample));
+                let (_, n_state) = count_allocations(|| ports.publish_state(&sample));
                 if on {
                     let slot = if handled > 0 { &mut busy } else { &mut idle };
                     slot.0 += handled.max(1) as u64;
@@ -611,6 +562,7 @@ fn per_cycle_allocations() {
 
 #[test]
 fn slow_subscribers_lose_the_oldest_and_never_block_the_publisher() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("overflow");
     let config = PortConfig {
         state_buffer: 4,
@@ -653,6 +605,7 @@ fn slow_subscribers_lose_the_oldest_and_never_block_the_publisher() {
 
 #[test]
 fn waiting_client_notices_the_daemon_exit() {
+    let _shared = mimic_test_support::shared();
     let p = prefix("exit");
     let daemon = TestDaemon::spawn(&p, PortConfig::default());
     let mut client = Client::connect(&p).unwrap();

@@ -58,6 +58,7 @@ fn assert_arrived(ee: &[f64; 3], target: [f64; 2], what: &str) {
 
 #[test]
 fn plane_move_arrives_at_its_target() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("plane_move_arrives").unwrap();
     let mut client = daemon.client().unwrap();
     let before = first_state(&mut client);
@@ -86,6 +87,7 @@ fn plane_move_arrives_at_its_target() {
 
 #[test]
 fn stop_mid_motion_ends_at_rest_within_limits() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("stop_mid_motion").unwrap();
     let mut client = daemon.client().unwrap();
     let mut audit = LimitAudit::new();
@@ -214,6 +216,7 @@ fn dct_goal(request_id: u64) -> (CommandRequest, [f64; 2]) {
 
 #[test]
 fn dct_plane_goal_finishes_at_its_decoded_end() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("dct_plane_goal").unwrap();
     let mut client = daemon.client().unwrap();
     let id = client.next_request_id();
@@ -274,6 +277,7 @@ fn outcome(reply: &mimic_shm_types::CommandReply, end: &GoalEvent) -> GoalOutcom
 
 #[test]
 fn same_script_gives_the_same_finished_joints_on_two_daemons() {
+    let _shared = mimic_test_support::shared();
     let a = Daemon::start("determinism_a").unwrap();
     let b = Daemon::start("determinism_b").unwrap();
     let (initial_a, run_a) = run_script(&a);
@@ -312,6 +316,7 @@ fn same_script_gives_the_same_finished_joints_on_two_daemons() {
 
 #[test]
 fn virtual_time_runs_faster_than_wall_time() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("virtual_time").unwrap();
     let mut client = daemon.client().unwrap();
     let period = first_state(&mut client).period_s;

@@ -105,6 +105,7 @@ fn inside(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
 
 #[test]
 fn a_recorded_square_around_an_obstacle_matches_the_commanded_path_in_the_image() {
+    let _shared = mimic_test_support::shared();
     // Frames at 10 Hz: enough for the check, and `--images` (PNG, base64 in
     // JSON, about 1 MB a frame) holds the virtual clock back less.
     let daemon = Daemon::start_configured("record-square", "[camera]\nrate_hz = 10.0\n").unwrap();

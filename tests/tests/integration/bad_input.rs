@@ -179,6 +179,7 @@ fn check_rejected(case: &Case, reply: &CommandReply) {
 
 #[test]
 fn every_bad_input_is_rejected_and_the_daemon_keeps_working() {
+    let _shared = mimic_test_support::shared();
     let mut daemon = Daemon::start("bad_input").unwrap();
     let mut client = daemon.client().unwrap();
 
@@ -244,6 +245,7 @@ impl Lcg {
 
 #[test]
 fn random_garbage_gets_a_reply_every_time_and_breaks_nothing() {
+    let _shared = mimic_test_support::shared();
     let mut daemon = Daemon::start("garbage").unwrap();
     let mut client = daemon.client().unwrap();
     let mut rng = Lcg(0x6d69_6d69_6321);

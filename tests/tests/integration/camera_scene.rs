@@ -49,6 +49,7 @@ fn frame_after(camera: &mut CameraSubscriber, cycle: u64) -> Frame {
 
 #[test]
 fn frames_are_numbered_stamped_and_show_the_marker_where_the_arm_is() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("camera-frames").unwrap();
     let mut client = daemon.client().unwrap();
     let mut camera = CameraSubscriber::open(daemon.prefix()).unwrap();
@@ -98,6 +99,7 @@ fn frames_are_numbered_stamped_and_show_the_marker_where_the_arm_is() {
 
 #[test]
 fn an_obstacle_in_front_hides_the_marker_and_the_scene_changes_at_run_time() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("camera-scene").unwrap();
     let mut client = daemon.client().unwrap();
     let mut camera = CameraSubscriber::open(daemon.prefix()).unwrap();
@@ -156,6 +158,7 @@ fn an_obstacle_in_front_hides_the_marker_and_the_scene_changes_at_run_time() {
 
 #[test]
 fn the_fast_mode_reports_the_projected_point_and_configured_obstacles_are_there() {
+    let _shared = mimic_test_support::shared();
     let config = r#"
 [camera]
 mode = "fast"

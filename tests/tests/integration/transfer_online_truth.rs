@@ -34,6 +34,7 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 #[test]
 fn the_truth_of_an_online_trial_is_the_arms_path_through_the_way_points() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("transfer-online-truth").unwrap();
     let mut online = OnlineRobot::connect(daemon.prefix(), None, OnlineOptions::default()).unwrap();
     assert_eq!(online.observation_mode(), "image");
@@ -139,6 +140,7 @@ fn the_truth_of_an_online_trial_is_the_arms_path_through_the_way_points() {
 
 #[test]
 fn a_daemon_with_the_fast_camera_is_observed_through_it() {
+    let _shared = mimic_test_support::shared();
     let daemon =
         Daemon::start_configured("transfer-online-fast", "[camera]\nmode = \"fast\"\n").unwrap();
     let mut online = OnlineRobot::connect(daemon.prefix(), None, OnlineOptions::default()).unwrap();

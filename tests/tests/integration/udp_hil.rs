@@ -31,7 +31,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::collections::BTreeMap;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::RwLockWriteGuard;
 use std::time::{Duration, Instant};
 
 use mimic_client::Client;
@@ -46,11 +46,10 @@ use mimic_tests::{
     is_mode, max_setpoint_speed, send_ok, setpoint_at_rest, wait_state,
 };
 
-/// One at a time: each test runs a 1 kHz realtime loop, an emulator and a proxy.
-fn serial() -> MutexGuard<'static, ()> {
-    static LOCK: Mutex<()> = Mutex::new(());
-    LOCK.lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
+/// One at a time, and with no other test of the binary beside it: each test
+/// runs a 1 kHz realtime loop, an emulator and a proxy.
+fn serial() -> RwLockWriteGuard<'static, ()> {
+    mimic_test_support::exclusive()
 }
 
 /// Daemon → proxy → emulator. Dropped in that order.

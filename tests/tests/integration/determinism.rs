@@ -116,6 +116,7 @@ fn setpoints(r: &Recording) -> BTreeMap<u64, [u64; 6]> {
 
 #[test]
 fn two_runs_of_a_script_and_the_replay_of_one_give_identical_setpoints() {
+    let _shared = mimic_test_support::shared();
     // Two daemons side by side (each idles at real-time pace between commands).
     let (a, b) = std::thread::scope(|scope| {
         let b = scope.spawn(|| record_run("determinism-b"));

@@ -26,6 +26,7 @@ const PATH: [[f64; 2]; 4] = [[0.75, 0.15], [0.55, -0.15], [0.75, 0.15], [0.65, 0
 /// against 60), while its `setpoint_vel` and `setpoint_acc` say 0.
 #[test]
 fn slow_plane_goals_finish_without_a_jerk_fault() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("slow_plane_goals").unwrap();
     let mut client = daemon.client().unwrap();
     let mut failures = Vec::new();
@@ -72,6 +73,7 @@ fn slow_plane_goals_finish_without_a_jerk_fault() {
 /// reset avoids it (the residual is then 2e-16 rad).
 #[test]
 fn reset_right_after_estop_keeps_the_setpoint_stream_within_limits() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("reset_after_estop").unwrap();
     let mut client = daemon.client().unwrap();
     let mut audit = LimitAudit::new();

@@ -44,6 +44,7 @@ fn executed(outcome: TrialOutcome, what: &str) -> Vec<Option<[f64; 2]>> {
 
 #[test]
 fn online_observations_match_the_offline_robot() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("transfer-online-match").unwrap();
     let mut online = connect(&daemon, None);
     let mut offline = OfflineRobot::with_defaults(None).unwrap();
@@ -162,6 +163,7 @@ const FAST_S: f64 = 0.5;
 
 #[test]
 fn a_trajectory_out_of_reach_is_refused_and_the_daemon_stays_usable() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("transfer-online-refused").unwrap();
     let mut online = connect(&daemon, None);
     let spec = *online.spec();
@@ -190,6 +192,7 @@ fn a_trajectory_out_of_reach_is_refused_and_the_daemon_stays_usable() {
 
 #[test]
 fn obstacles_are_placed_in_the_daemons_scene_and_an_estop_says_to_reset() {
+    let _shared = mimic_test_support::shared();
     let daemon = Daemon::start("transfer-online-scene").unwrap();
     let mut client = daemon.client().unwrap();
     let mut online = connect(&daemon, None);
@@ -246,6 +249,7 @@ fn obstacles_are_placed_in_the_daemons_scene_and_an_estop_says_to_reset() {
 
 #[test]
 fn a_daemon_killed_mid_trial_is_gone_quickly() {
+    let _shared = mimic_test_support::shared();
     let mut daemon = Daemon::start("transfer-online-kill").unwrap();
     // A long trajectory, so that the kill lands while it runs.
     let mut spec = TrajectorySpec::new([0.625, 0.0]);

@@ -1,0 +1,4 @@
+//! The wire contract's property tests, one binary.
+
+mod udp_props;
+mod validation_props;
