@@ -10,9 +10,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use mimic_client::Client;
 use mimic_daemon::backend::Backend;
@@ -22,6 +21,8 @@ use mimic_shm_types::{CommandRequest, GoalEventKind};
 use mimic_sim::SimConfig;
 use mimic_sim::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
 use mimic_test_support::count_allocations;
+
+use crate::mimicd::Mimicd;
 
 // ---------------------------------------------------------------------------
 
@@ -42,82 +43,14 @@ fn spawn_emulator(period_us: u32) -> EmulatorHandle {
     Emulator::spawn("127.0.0.1:0".parse().unwrap(), config).unwrap()
 }
 
-/// A `mimicd` child with its stderr in a file.
-struct Daemon {
-    child: Child,
-    log: PathBuf,
-    prefix: String,
-}
-
-impl Daemon {
-    fn spawn(tag: &str, robot: SocketAddr, extra: &[&str]) -> Daemon {
-        let prefix = format!("armclk-{tag}-{}", std::process::id());
-        let log = std::env::temp_dir().join(format!("mimic-{prefix}.log"));
-        let stderr = std::fs::File::create(&log).unwrap();
-        let child = Command::new(env!("CARGO_BIN_EXE_mimicd"))
-            .args(["--backend", "udp", "--clock", "arm", "--robot"])
-            .arg(robot.to_string())
-            .args(["--prefix", &prefix, "--log-level", "info"])
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(stderr)
-            .spawn()
-            .unwrap();
-        Daemon { child, log, prefix }
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    fn connect(&mut self) -> Client {
-        let start = Instant::now();
-        loop {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                panic!("mimicd exited with {status}:\n{}", self.log());
-            }
-            match Client::connect(&self.prefix) {
-                Ok(c) => return c,
-                Err(e) if start.elapsed() > Duration::from_secs(20) => {
-                    let _ = self.child.kill();
-                    panic!("mimicd not ready: {e}\n{}", self.log());
-                }
-                Err(_) => std::thread::sleep(Duration::from_millis(20)),
-            }
-        }
-    }
-
-    /// Waits for the child to exit on its own (a hang fails after 20 s).
-    fn wait_exit(&mut self) -> std::process::ExitStatus {
-        let start = Instant::now();
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            if start.elapsed() > Duration::from_secs(20) {
-                let _ = self.child.kill();
-                panic!("mimicd did not exit:\n{}", self.log());
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// SIGTERM, then the exit status.
-    fn terminate(&mut self) -> std::process::ExitStatus {
-        let pid = libc::pid_t::try_from(self.child.id()).unwrap();
-        // SAFETY: kill with a valid pid and signal has no memory-safety preconditions.
-        assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
-        self.wait_exit()
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_file(&self.log);
-    }
+/// `mimicd --backend udp --clock arm --robot <robot> <extra>`.
+fn spawn_daemon(tag: &str, robot: SocketAddr, extra: &[&str]) -> Mimicd {
+    let mut args: Vec<String> = ["--backend", "udp", "--clock", "arm", "--robot"]
+        .map(str::to_owned)
+        .to_vec();
+    args.push(robot.to_string());
+    args.extend(extra.iter().map(|a| (*a).to_owned()));
+    Mimicd::spawn(format!("armclk-{tag}-{}", std::process::id()), &args, None)
 }
 
 /// The daemon's cycles and the arm's states at about the same time.
@@ -218,7 +151,7 @@ fn one_cycle_per_state_and_no_allocation_in_the_wait() {
 fn mimicd_on_the_arm_clock_runs_a_plane_move_in_step_with_the_arm() {
     let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(1000);
-    let mut daemon = Daemon::spawn("1khz", emulator.local_addr(), &[]);
+    let mut daemon = spawn_daemon("1khz", emulator.local_addr(), &[]);
     let mut client = daemon.connect();
     let start = mark(&mut client, &emulator);
 
@@ -254,7 +187,7 @@ fn mimicd_on_the_arm_clock_runs_a_plane_move_in_step_with_the_arm() {
 fn a_4ms_arm_paces_mimicd_at_250_hz() {
     let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(4000);
-    let mut daemon = Daemon::spawn("250hz", emulator.local_addr(), &["--rate-hz", "250"]);
+    let mut daemon = spawn_daemon("250hz", emulator.local_addr(), &["--rate-hz", "250"]);
     let mut client = daemon.connect();
     let start = mark(&mut client, &emulator);
     std::thread::sleep(Duration::from_millis(500));
@@ -279,7 +212,7 @@ fn an_arm_at_another_period_is_refused_at_the_handshake() {
     let _exclusive = mimic_test_support::exclusive();
     let emulator = spawn_emulator(4000);
     // rate_hz 1000 (the default) against a 4 ms arm.
-    let mut daemon = Daemon::spawn("mismatch", emulator.local_addr(), &[]);
+    let mut daemon = spawn_daemon("mismatch", emulator.local_addr(), &[]);
     let status = daemon.wait_exit();
     let text = daemon.log();
     assert!(!status.success(), "{text}");

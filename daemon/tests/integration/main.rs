@@ -14,6 +14,7 @@ static GLOBAL: mimic_test_support::CountingAllocator = mimic_test_support::Count
 mod arm_clock;
 mod controller_invariants;
 mod ipc_roundtrip;
+mod mimicd;
 mod no_alloc_loop;
 mod udp_backend;
 mod udp_status;

@@ -5,8 +5,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::net::{SocketAddr, UdpSocket};
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -16,6 +14,8 @@ use mimic_client::Client;
 use mimic_shm_types::udp::{ArmFault, STATUS_ENABLED, STATUS_PROTECTIVE_STOP, STATUS_WATCHDOG};
 use mimic_shm_types::{BackendCode, FaultCode, LinkState, Mode, StateSample};
 use mimic_sim::emulator::{Emulator, EmulatorConfig};
+
+use crate::mimicd::Mimicd;
 
 /// Cycles without a fresh state that fault the daemon (`[udp] max_lost_states`).
 const MAX_LOST: u64 = 20;
@@ -82,79 +82,24 @@ impl Drop for Relay {
     }
 }
 
-/// A `mimicd` child with its config and log files: killed and cleaned on drop.
-struct Daemon {
-    child: Child,
-    prefix: String,
-    files: [PathBuf; 2],
-}
-
-impl Daemon {
-    fn start(robot: SocketAddr) -> Daemon {
-        iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
-        let prefix = format!("udp-status-{}", std::process::id());
-        let dir = std::env::temp_dir();
-        let config = dir.join(format!("mimic-{prefix}.toml"));
-        let log = dir.join(format!("mimic-{prefix}.log"));
-        std::fs::write(
-            &config,
-            format!(
-                "prefix = \"{prefix}\"\nbackend = \"udp\"\nclock = \"realtime\"\nrate_hz = 1000.0\n\n\
-                 [udp]\nrobot = \"{robot}\"\nmax_lost_states = {MAX_LOST}\n"
-            ),
-        )
-        .unwrap();
-        let child = Command::new(env!("CARGO_BIN_EXE_mimicd"))
-            .arg("--config")
-            .arg(&config)
-            .args(["--log-level", "info"])
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log).unwrap())
-            .spawn()
-            .unwrap();
-        Daemon {
-            child,
-            prefix,
-            files: [config, log],
-        }
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(&self.files[1]).unwrap_or_default()
-    }
-
-    fn connect(&mut self) -> Client {
-        let start = Instant::now();
-        loop {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                panic!("mimicd exited with {status}:\n{}", self.log());
-            }
-            match Client::connect(&self.prefix) {
-                Ok(c) => return c,
-                Err(e) if start.elapsed() > Duration::from_secs(20) => {
-                    panic!("mimicd not ready: {e}\n{}", self.log())
-                }
-                Err(_) => std::thread::sleep(Duration::from_millis(20)),
-            }
-        }
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        for f in &self.files {
-            let _ = std::fs::remove_file(f);
-        }
-    }
+/// `mimicd` from a TOML file: the UDP backend to `robot`, the real-time clock.
+fn start_daemon(robot: SocketAddr) -> Mimicd {
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    let config = format!(
+        "backend = \"udp\"\nclock = \"realtime\"\nrate_hz = 1000.0\n\n\
+         [udp]\nrobot = \"{robot}\"\nmax_lost_states = {MAX_LOST}\n"
+    );
+    Mimicd::spawn(
+        format!("udp-status-{}", std::process::id()),
+        &[],
+        Some(&config),
+    )
 }
 
 /// Reads the newest samples until `pred` holds (10 s at most).
 fn wait_state(
     client: &mut Client,
-    d: &Daemon,
+    d: &Mimicd,
     what: &str,
     pred: impl Fn(&StateSample) -> bool,
 ) -> StateSample {
@@ -187,7 +132,7 @@ fn the_udp_links_counters_arm_status_and_loss_reach_the_state_stream() {
     )
     .unwrap();
     let relay = Relay::start(emulator.local_addr());
-    let mut d = Daemon::start(relay.addr);
+    let mut d = start_daemon(relay.addr);
     let mut client = d.connect();
 
     // Up: the counters grow from sample to sample.
