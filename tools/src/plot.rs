@@ -19,11 +19,12 @@
 //! smallest and largest values, so that no extreme disappears.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+
+use mimic_learner::figure_style::{self, FONT, TABLEAU10};
 
 use crate::recording::Recording;
 
@@ -36,23 +37,20 @@ pub const MIN_SIDE: u32 = 300;
 /// Largest figure side accepted, pixels.
 pub const MAX_SIDE: u32 = 10_000;
 
-/// The font family every text of the figure uses.
-const FONT: &str = "sans-serif";
-
-/// The six joint colours (Tableau 10).
+/// The six joint colours (the first six of Tableau 10).
 const JOINT_COLOURS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
+    TABLEAU10[0],
+    TABLEAU10[1],
+    TABLEAU10[2],
+    TABLEAU10[3],
+    TABLEAU10[4],
+    TABLEAU10[5],
 ];
-const PATH_COLOUR: RGBColor = RGBColor(31, 119, 180);
-const OBSTACLE_COLOUR: RGBColor = RGBColor(214, 39, 40);
+const PATH_COLOUR: RGBColor = figure_style::BLUE;
+const OBSTACLE_COLOUR: RGBColor = figure_style::RED;
 const GREY: RGBColor = RGBColor(140, 140, 140);
-const START_COLOUR: RGBColor = RGBColor(44, 160, 44);
-const END_COLOUR: RGBColor = RGBColor(214, 39, 40);
+const START_COLOUR: RGBColor = figure_style::GREEN;
+const END_COLOUR: RGBColor = figure_style::RED;
 
 /// What the figure is written as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,12 +106,7 @@ pub enum PlotError {
 
 /// Registers the embedded DejaVu Sans with plotters (once per process).
 fn register_fonts() -> Result<(), PlotError> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-            && plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
-    });
-    if ok { Ok(()) } else { Err(PlotError::Font) }
+    figure_style::register_fonts().map_err(|_| PlotError::Font)
 }
 
 /// Draws the figure of `recording` into `out` (`.png` or `.svg`), `width` x

@@ -12,41 +12,26 @@
 //!   projected on the first DCT coefficient of x and of y (Fig. 22).
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{Context, anyhow};
+use mimic_learner::figure_style::{self, TABLEAU10, bold, font};
 use mimic_learner::transfer::continual::{ConstraintDetail, ConstraintReport};
 use mimic_learner::transfer::scenario::Constraint;
 use mimic_learner::transfer::search::TreeNode;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::{Files, Online, PaperRun};
 
-/// The font family every text uses (the embedded DejaVu Sans).
-const FONT: &str = "sans-serif";
-
-const HUMAN: RGBColor = RGBColor(31, 119, 180);
-const ROBOT: RGBColor = RGBColor(255, 127, 14);
-const OBSTACLE: RGBColor = RGBColor(214, 39, 40);
-const START: RGBColor = RGBColor(44, 160, 44);
-const END: RGBColor = RGBColor(148, 103, 189);
+const HUMAN: RGBColor = figure_style::BLUE;
+const ROBOT: RGBColor = figure_style::ORANGE;
+const OBSTACLE: RGBColor = figure_style::RED;
+const START: RGBColor = figure_style::GREEN;
+const END: RGBColor = figure_style::PURPLE;
 const GREY: RGBColor = RGBColor(150, 150, 150);
 const BEST_PATH: RGBColor = RGBColor(20, 20, 20);
-/// Tableau 10, for the overlay.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
+/// For the overlay.
+const PALETTE: [RGBColor; 10] = TABLEAU10;
 
 type DrawResult = Result<(), String>;
 
@@ -54,26 +39,9 @@ fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-fn font(size: f64) -> TextStyle<'static> {
-    TextStyle::from((FONT, size).into_font())
-}
-
-fn bold(size: f64) -> TextStyle<'static> {
-    TextStyle::from((FONT, size, FontStyle::Bold).into_font())
-}
-
 /// Registers the embedded DejaVu Sans with plotters (once per process).
 fn register_fonts() -> anyhow::Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-            && plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("the embedded font could not be loaded"))
-    }
+    Ok(figure_style::register_fonts()?)
 }
 
 /// Writes the robot model and the figures into `dir`.
@@ -503,63 +471,147 @@ fn draw_tree<DB: DrawingBackend>(
     trials: usize,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
-    let tree: &[TreeNode] = &detail.tree;
     let (title_area, rest) = root.split_vertically(60);
-    title_area
-        .draw(&Text::new(
-            format!(
-                "Q-tree of the paper learner (tree Q-learning), first constraint: {} states, {trials} trials",
-                tree.len()
-            ),
-            (15, 8),
-            bold(20.0),
-        ))
-        .map_err(err)?;
-    title_area
-        .draw(&Text::new(
-            "states projected on the first two DCT coefficients, a1 of x (theta[0]) and a1 of y \
-             (theta[m]), metres about the workspace centre; the start state is the null trajectory (0)",
-            (15, 36),
-            font(14.0),
-        ))
-        .map_err(err)?;
+    draw_tree_title(&title_area, detail.tree.len(), trials)?;
     let (plot_area, legend_area) =
         rest.split_horizontally(rest.dim_in_pixel().0.saturating_sub(330));
-    let m = tree.first().map_or(1, |n| (n.theta.len() / 2).max(1));
-    let xy = |theta: &[f64]| {
-        (
-            theta.first().copied().unwrap_or(0.0),
-            theta.get(m).copied().unwrap_or(0.0),
-        )
-    };
-    let points: Vec<(f64, f64)> = tree.iter().map(|n| xy(&n.theta)).collect();
-    let best_trial = xy(&detail.best.theta);
-    let range = |f: fn(&(f64, f64)) -> f64| {
-        let (lo, hi) = points
-            .iter()
-            .chain(std::iter::once(&best_trial))
-            .map(f)
-            .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            });
-        if lo.is_finite() {
-            let span = (hi - lo).max(1e-3);
-            (lo - 0.06 * span, hi + 0.06 * span)
-        } else {
-            (-0.01, 0.01)
+    let layout = TreeLayout::new(detail);
+    draw_tree_chart(&plot_area, detail, &layout)?;
+    draw_tree_legend(&legend_area, detail, &layout)
+}
+
+/// Where the Q-tree's states go in the figure and how they are marked.
+struct TreeLayout {
+    /// Each state at its first two DCT coefficients, a1 of x and a1 of y.
+    points: Vec<(f64, f64)>,
+    /// The best trial at the same coordinates.
+    best_trial: (f64, f64),
+    /// The axes' ranges, with a margin.
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    /// Each state's number of children.
+    children: Vec<usize>,
+    /// The best state: the best trial's, or (when the best trial is an
+    /// action the tree did not keep as a state) the best-rewarded state.
+    target: Option<usize>,
+    /// The states from the root to `target`.
+    path: Vec<(f64, f64)>,
+    /// Each state's reward rank in [0, 1] (rewards span decades).
+    rank: Vec<f64>,
+    /// The lowest and highest finite rewards.
+    reward_range: (f64, f64),
+}
+
+impl TreeLayout {
+    fn new(detail: &ConstraintDetail) -> TreeLayout {
+        let tree: &[TreeNode] = &detail.tree;
+        let m = tree.first().map_or(1, |n| (n.theta.len() / 2).max(1));
+        let xy = |theta: &[f64]| {
+            (
+                theta.first().copied().unwrap_or(0.0),
+                theta.get(m).copied().unwrap_or(0.0),
+            )
+        };
+        let points: Vec<(f64, f64)> = tree.iter().map(|n| xy(&n.theta)).collect();
+        let best_trial = xy(&detail.best.theta);
+        let range = |f: fn(&(f64, f64)) -> f64| {
+            let (lo, hi) = points
+                .iter()
+                .chain(std::iter::once(&best_trial))
+                .map(f)
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                });
+            if lo.is_finite() {
+                let span = (hi - lo).max(1e-3);
+                (lo - 0.06 * span, hi + 0.06 * span)
+            } else {
+                (-0.01, 0.01)
+            }
+        };
+        let (x_range, y_range) = (range(|p| p.0), range(|p| p.1));
+        let mut children = vec![0usize; tree.len()];
+        for n in tree {
+            if let Some(p) = n.parent
+                && let Some(c) = children.get_mut(p)
+            {
+                *c += 1;
+            }
         }
-    };
-    let (xr, yr) = (range(|p| p.0), range(|p| p.1));
-    let mut children = vec![0usize; tree.len()];
-    for n in tree {
-        if let Some(p) = n.parent
-            && let Some(c) = children.get_mut(p)
-        {
-            *c += 1;
+        let target = detail.best_node.or_else(|| {
+            tree.iter()
+                .enumerate()
+                .max_by(|a, b| a.1.reward.total_cmp(&b.1.reward))
+                .map(|(i, _)| i)
+        });
+        let mut path = Vec::new();
+        let mut at = target;
+        while let Some(i) = at {
+            if path.len() > tree.len() {
+                break;
+            }
+            let Some(n) = tree.get(i) else { break };
+            path.push(points[i]);
+            at = n.parent;
+        }
+        path.reverse();
+        let mut order: Vec<usize> = (0..tree.len()).collect();
+        order.sort_by(|&a, &b| tree[a].reward.total_cmp(&tree[b].reward));
+        let mut rank = vec![0.0; tree.len()];
+        let last = tree.len().saturating_sub(1).max(1) as f64;
+        for (r, &i) in order.iter().enumerate() {
+            rank[i] = r as f64 / last;
+        }
+        let finite = tree.iter().map(|n| n.reward).filter(|r| r.is_finite());
+        let lo = finite.clone().fold(f64::INFINITY, f64::min);
+        let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+        TreeLayout {
+            points,
+            best_trial,
+            x_range,
+            y_range,
+            children,
+            target,
+            path,
+            rank,
+            reward_range: (lo, hi),
         }
     }
-    let mut chart = ChartBuilder::on(&plot_area)
+}
+
+fn draw_tree_title<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    states: usize,
+    trials: usize,
+) -> DrawResult {
+    area.draw(&Text::new(
+        format!(
+            "Q-tree of the paper learner (tree Q-learning), first constraint: {states} states, {trials} trials"
+        ),
+        (15, 8),
+        bold(20.0),
+    ))
+    .map_err(err)?;
+    area.draw(&Text::new(
+        "states projected on the first two DCT coefficients, a1 of x (theta[0]) and a1 of y \
+         (theta[m]), metres about the workspace centre; the start state is the null trajectory (0)",
+        (15, 36),
+        font(14.0),
+    ))
+    .map_err(err)
+}
+
+/// The states, the edges, the path to the best state and the markers.
+fn draw_tree_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    detail: &ConstraintDetail,
+    layout: &TreeLayout,
+) -> DrawResult {
+    let tree: &[TreeNode] = &detail.tree;
+    let points = &layout.points;
+    let (xr, yr) = (layout.x_range, layout.y_range);
+    let mut chart = ChartBuilder::on(area)
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -586,52 +638,25 @@ fn draw_tree<DB: DrawingBackend>(
             ))
         }))
         .map_err(err)?;
-    // The best state: the best trial's, or (when the best trial is an action
-    // the tree did not keep as a state) the best-rewarded state.
-    let target = detail.best_node.or_else(|| {
-        tree.iter()
-            .enumerate()
-            .max_by(|a, b| a.1.reward.total_cmp(&b.1.reward))
-            .map(|(i, _)| i)
-    });
-    let mut path = Vec::new();
-    let mut at = target;
-    while let Some(i) = at {
-        if path.len() > tree.len() {
-            break;
-        }
-        let Some(n) = tree.get(i) else { break };
-        path.push(points[i]);
-        at = n.parent;
-    }
-    path.reverse();
     // Segment by segment: plotters joins a thick polyline with miters, which
     // spike at the tree's sharp turns.
     chart
         .draw_series(
-            path.windows(2)
+            layout
+                .path
+                .windows(2)
                 .map(|w| PathElement::new(vec![w[0], w[1]], BEST_PATH.stroke_width(3))),
         )
         .map_err(err)?;
-    // Colour by the rank of the reward (rewards span decades).
-    let mut order: Vec<usize> = (0..tree.len()).collect();
-    order.sort_by(|&a, &b| tree[a].reward.total_cmp(&tree[b].reward));
-    let mut rank = vec![0.0; tree.len()];
-    let last = tree.len().saturating_sub(1).max(1) as f64;
-    for (r, &i) in order.iter().enumerate() {
-        rank[i] = r as f64 / last;
-    }
-    let finite = tree.iter().map(|n| n.reward).filter(|r| r.is_finite());
-    let lo = finite.clone().fold(f64::INFINITY, f64::min);
-    let hi = finite.fold(f64::NEG_INFINITY, f64::max);
-    // Nodes: leaves circles, branching nodes diamonds, others dots.
+    // Nodes, coloured by the rank of the reward: leaves circles, branching
+    // nodes diamonds, others dots.
     for (i, n) in tree.iter().enumerate() {
         if n.parent.is_none() {
             continue;
         }
-        let c = reward_colour(rank[i]).filled();
+        let c = reward_colour(layout.rank[i]).filled();
         let p = points[i];
-        match children[i] {
+        match layout.children[i] {
             0 => chart.draw_series(std::iter::once(Circle::new(p, 5, c))),
             1 => chart.draw_series(std::iter::once(Circle::new(p, 3, c))),
             _ => chart.draw_series(std::iter::once(
@@ -647,7 +672,7 @@ fn draw_tree<DB: DrawingBackend>(
             ))
             .map_err(err)?;
     }
-    if let Some(b) = target.and_then(|i| points.get(i).copied()) {
+    if let Some(b) = layout.target.and_then(|i| points.get(i).copied()) {
         chart
             .draw_series(std::iter::once(
                 EmptyElement::at(b) + Circle::new((0, 0), 11, BLACK.stroke_width(3)),
@@ -657,14 +682,21 @@ fn draw_tree<DB: DrawingBackend>(
     if detail.best_node.is_none() {
         chart
             .draw_series(std::iter::once(Cross::new(
-                best_trial,
+                layout.best_trial,
                 9,
                 BLACK.stroke_width(3),
             )))
             .map_err(err)?;
     }
+    Ok(())
+}
 
-    // The legend, beside the plot.
+/// The legend, beside the plot.
+fn draw_tree_legend<DB: DrawingBackend>(
+    legend_area: &DrawingArea<DB, Shift>,
+    detail: &ConstraintDetail,
+    layout: &TreeLayout,
+) -> DrawResult {
     let grey = RGBColor(120, 120, 120).filled();
     let mut y = 40;
     let mut entry = |label: String, draw: &dyn Fn(i32) -> DrawResult| -> DrawResult {
@@ -720,7 +752,7 @@ fn draw_tree<DB: DrawingBackend>(
     entry(
         format!(
             "path start -> best ({} steps)",
-            path.len().saturating_sub(1)
+            layout.path.len().saturating_sub(1)
         ),
         &|y| {
             legend_area
@@ -747,6 +779,7 @@ fn draw_tree<DB: DrawingBackend>(
             .draw(&Circle::new((26, y), 5, reward_colour(1.0).filled()))
             .map_err(err)
     })?;
+    let (lo, hi) = layout.reward_range;
     entry(format!("red: worst {lo:.2}, green: best {hi:.2}"), &|_| {
         Ok(())
     })?;

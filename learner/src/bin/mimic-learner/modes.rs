@@ -3,28 +3,12 @@
 //! mean movement (its two main axes).
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{Context, anyhow};
 use mimic_human::model::HumanModel;
+use mimic_learner::figure_style::{FONT, register_fonts};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
-
-const FONT: &str = "sans-serif";
-
-fn register_fonts() -> anyhow::Result<()> {
-    static OK: OnceLock<bool> = OnceLock::new();
-    let ok = *OK.get_or_init(|| {
-        register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-            && register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("could not register the embedded DejaVu font"))
-    }
-}
 
 /// The two main axes of a point cloud and its centre.
 fn plane(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
