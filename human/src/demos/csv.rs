@@ -9,6 +9,7 @@ use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 use std::path::Path;
 
 const POINTS_HEADER: &str = "demo,t,x,y[,z]";
+const IMAGE_POINTS_HEADER: &str = "demo,t,u,v";
 const CHAINS_HEADER: &str = "demo,t,joint,x,y,z";
 const CONSTRAINTS_HEADER: &str = "demo,<name>,<name>...";
 
@@ -18,12 +19,28 @@ pub struct ReadOptions {
     /// Frame rate, frames per second, for demos whose times are `NaN`; `None`
     /// makes such demos an error ([`DemoError::NoFrameRate`]).
     pub fps: Option<f64>,
+    /// The names of a points file's coordinate columns.
+    pub axes: Axes,
+}
+
+/// The names of a points file's coordinate columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Axes {
+    /// `x, y[, z]`: table or world coordinates (chains files always).
+    #[default]
+    Table,
+    /// `u, v`: image coordinates, read as a 2-D point demo's `x, y`; errors
+    /// name the columns `u` and `v`, as the file does.
+    Image,
 }
 
 impl ReadOptions {
     /// Options with frame rate `fps`.
     pub fn with_fps(fps: f64) -> Self {
-        Self { fps: Some(fps) }
+        Self {
+            fps: Some(fps),
+            ..Self::default()
+        }
     }
 
     fn checked_fps(&self) -> Result<Option<f64>, DemoError> {
@@ -35,6 +52,14 @@ impl ReadOptions {
 }
 
 // ---------------------------------------------------------------- tokenising
+//
+// Hand-written rather than on the `csv` crate: the demo format is one record
+// per line, and a malformed quote must be refused at its file:line:column
+// (`DemoError::BadQuote`, pinned by the tests). The `csv` crate is lenient
+// there by design: `"a"b` reads as `ab`, and an unclosed `"` makes a quoted
+// field that runs on over the following lines to the end of the file, so a
+// typo in one row would turn into a field-count error many lines later, or
+// into no error at all.
 
 /// Lines of a CSV input with their 1-based numbers, comments and blank lines
 /// skipped.
@@ -216,8 +241,16 @@ struct Header {
     xyz: [Option<usize>; 3],
 }
 
-fn parse_header(file: &str, line: usize, text: &str, chains: bool) -> Result<Header, DemoError> {
-    let expected = if chains { CHAINS_HEADER } else { POINTS_HEADER };
+fn parse_header(
+    file: &str,
+    line: usize,
+    text: &str,
+    chains: bool,
+    axes: Axes,
+) -> Result<Header, DemoError> {
+    let image = !chains && axes == Axes::Image;
+    let expected = points_header(chains, axes);
+    let (x_name, y_name) = if image { ("u", "v") } else { ("x", "y") };
     let raw = split(text).map_err(|column| DemoError::BadQuote {
         at: at(file, line, column, &[]),
     })?;
@@ -229,9 +262,9 @@ fn parse_header(file: &str, line: usize, text: &str, chains: bool) -> Result<Hea
             "frame" => Col::Frame,
             "t" => Col::T,
             "joint" if chains => Col::Joint,
-            "x" => Col::X,
-            "y" => Col::Y,
-            "z" => Col::Z,
+            n if n == x_name => Col::X,
+            n if n == y_name => Col::Y,
+            "z" if !image => Col::Z,
             _ => {
                 return Err(DemoError::UnknownColumn {
                     at: at(file, line, k + 1, &names),
@@ -262,8 +295,8 @@ fn parse_header(file: &str, line: usize, text: &str, chains: bool) -> Result<Hea
     } else {
         None
     };
-    let x = need(Col::X, "x")?;
-    let y = need(Col::Y, "y")?;
+    let x = need(Col::X, x_name)?;
+    let y = need(Col::Y, y_name)?;
     let z = if chains {
         Some(need(Col::Z, "z")?)
     } else {
@@ -549,6 +582,15 @@ fn finish_chain(
     })
 }
 
+/// The header a points (`chains = false`) or chains file must have.
+fn points_header(chains: bool, axes: Axes) -> &'static str {
+    match (chains, axes) {
+        (true, _) => CHAINS_HEADER,
+        (false, Axes::Table) => POINTS_HEADER,
+        (false, Axes::Image) => IMAGE_POINTS_HEADER,
+    }
+}
+
 /// Reads a whole points or chains file.
 fn read_kind<R: BufRead, T>(
     input: R,
@@ -562,10 +604,10 @@ fn read_kind<R: BufRead, T>(
     let Some((line, text)) = rec.next_line()? else {
         return Err(DemoError::NoHeader {
             file: file.to_owned(),
-            expected: if chains { CHAINS_HEADER } else { POINTS_HEADER },
+            expected: points_header(chains, opts.axes),
         });
     };
-    let header = parse_header(file, line, text, chains)?;
+    let header = parse_header(file, line, text, chains, opts.axes)?;
     let mut g = Grouper {
         file,
         header: &header,

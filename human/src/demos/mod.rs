@@ -50,8 +50,8 @@ mod csv;
 pub mod segment;
 
 pub use csv::{
-    ReadOptions, read_chains, read_chains_csv, read_constraints, read_constraints_csv, read_demos,
-    read_demos_csv, read_points, read_points_csv, write_chains, write_chains_csv,
+    Axes, ReadOptions, read_chains, read_chains_csv, read_constraints, read_constraints_csv,
+    read_demos, read_demos_csv, read_points, read_points_csv, write_chains, write_chains_csv,
     write_constraints, write_constraints_csv, write_points, write_points_csv,
 };
 pub use segment::{

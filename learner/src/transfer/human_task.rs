@@ -102,9 +102,7 @@ use serde::{Deserialize, Serialize};
 
 use super::reward::{ImageCircle, ImageTask, point_polyline_distance};
 use crate::perception::FourCornerMap;
-use mimic_human::demos::{
-    self, ConstraintTable, DemoError, DemoSet, Location, PointDemo, ReadOptions,
-};
+use mimic_human::demos::{self, Axes, ConstraintTable, DemoError, DemoSet, PointDemo, ReadOptions};
 use mimic_human::human::ShapeOptions;
 use mimic_human::model::{
     DemoKind, Endpoints, FitOptions, GenerateRequest, HumanModel, ModelError, Trajectory,
@@ -1340,14 +1338,13 @@ fn read_csv_text(
         problem,
     };
     // The header: the first line that is neither blank nor a `#` comment.
-    let mut lines: Vec<&str> = text.split_inclusive('\n').collect();
-    let header = lines.iter().position(|l| {
+    let header = text.lines().find(|l| {
         let s = l.trim_start();
         !(s.is_empty() || s.starts_with('#'))
     });
-    let mut renamed = false;
-    if let Some(h) = header {
-        let cols = header_columns(lines[h].trim_end_matches(['\n', '\r']));
+    let mut axes = Axes::Table;
+    if let Some(line) = header {
+        let cols = header_columns(line.trim_end_matches('\r'));
         let has = |n: &str| cols.iter().any(|c| c == n);
         let (u, v, x, y) = (has("u"), has("v"), has("x"), has("y"));
         if has("z") {
@@ -1373,38 +1370,11 @@ fn read_csv_text(
                     "the header's u, v columns are pixels but human_units = m (use x, y for table metres, or human_units = px)".into(),
                 ));
             }
-            renamed = true;
+            axes = Axes::Image;
         }
     }
-    let rewritten;
-    let input = if let (true, Some(h)) = (renamed, header) {
-        let line = lines[h];
-        let ending = &line[line.trim_end_matches(['\n', '\r']).len()..];
-        let cols: Vec<String> = header_columns(line.trim_end_matches(['\n', '\r']))
-            .into_iter()
-            .map(|c| match c.as_str() {
-                "u" => "x".to_owned(),
-                "v" => "y".to_owned(),
-                _ => c,
-            })
-            .collect();
-        let new_header = format!("{}{ending}", cols.join(","));
-        lines[h] = &new_header;
-        rewritten = lines.concat();
-        rewritten.as_str()
-    } else {
-        text
-    };
-    let demos = demos::read_points(input.as_bytes(), file, opts).map_err(|mut e| {
-        if renamed && let Some(at) = location_mut(&mut e) {
-            match at.name.as_str() {
-                "x" => at.name = "u".into(),
-                "y" => at.name = "v".into(),
-                _ => {}
-            }
-        }
-        HumanTaskError::from(e)
-    })?;
+    let opts = ReadOptions { axes, ..*opts };
+    let demos = demos::read_points(text.as_bytes(), file, &opts)?;
     if let Some(d) = demos.iter().find(|d| d.dim != 2) {
         return Err(content(format!(
             "demo `{}` is {}-D; human paths are 2-D",
@@ -1412,19 +1382,6 @@ fn read_csv_text(
         )));
     }
     Ok(demos)
-}
-
-/// The location of a field error, if the error has one.
-fn location_mut(e: &mut DemoError) -> Option<&mut Location> {
-    match e {
-        DemoError::UnknownColumn { at, .. }
-        | DemoError::DuplicateColumn { at, .. }
-        | DemoError::BadQuote { at }
-        | DemoError::BadNumber { at, .. }
-        | DemoError::NotFinite { at, .. }
-        | DemoError::EmptyField { at } => Some(at),
-        _ => None,
-    }
 }
 
 #[cfg(test)]

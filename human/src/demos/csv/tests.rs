@@ -1,11 +1,25 @@
 use super::*;
 
 fn points(text: &str, fps: Option<f64>) -> Result<Vec<PointDemo>, DemoError> {
-    read_points(text.as_bytes(), "p.csv", &ReadOptions { fps })
+    read_points(
+        text.as_bytes(),
+        "p.csv",
+        &ReadOptions {
+            fps,
+            ..ReadOptions::default()
+        },
+    )
 }
 
 fn chains(text: &str, fps: Option<f64>) -> Result<Vec<ChainDemo>, DemoError> {
-    read_chains(text.as_bytes(), "c.csv", &ReadOptions { fps })
+    read_chains(
+        text.as_bytes(),
+        "c.csv",
+        &ReadOptions {
+            fps,
+            ..ReadOptions::default()
+        },
+    )
 }
 
 fn err(r: Result<impl std::fmt::Debug, DemoError>) -> String {
