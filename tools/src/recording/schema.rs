@@ -3,7 +3,11 @@
 //!
 //! Each message type has one serde struct used both ways: the names that are
 //! there for people (`mode`, `kind`, ...) are written but not read back; the
-//! codes (`mode_code`, `kind_code`, ...) are what the reader decodes.
+//! codes (`mode_code`, `kind_code`, ...) are what the reader decodes. The
+//! JSON Schema of each channel is derived from the same struct (`schemars`,
+//! the serialised form; the field documentation is each property's
+//! description), so the two cannot drift; only the camera's
+//! `foxglove.CompressedImage` is Foxglove's published schema.
 
 use std::borrow::Cow;
 use std::fmt;
@@ -17,6 +21,8 @@ use mimic_shm_types::{
     GoalEventKind, GoalForm, GoalSpace, Header, LimitSet, LinkSample, LinkState, MAX_WAYPOINTS,
     Mode, NUM_JOINTS, RejectReason, SceneSample, StateSample,
 };
+use schemars::generate::{Contract, SchemaSettings};
+use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 use serde_json::{Value, json};
@@ -82,6 +88,23 @@ pub fn channel_spec(topic: &str) -> Option<ChannelSpec> {
 pub(crate) struct Num(pub(crate) f64);
 
 const NAN_BITS: u64 = 0x7ff8_0000_0000_0000;
+
+impl JsonSchema for Num {
+    fn schema_name() -> Cow<'static, str> {
+        "Num".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "type": ["number", "string"],
+            "description": "a float; NaN and infinities as the strings \"NaN\", \"Infinity\", \"-Infinity\"",
+        })
+    }
+}
 
 impl Serialize for Num {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
@@ -173,34 +196,58 @@ fn optional(value: u32, marker: u32) -> Option<u32> {
 
 type Name = Cow<'static, str>;
 
-#[derive(Serialize, Deserialize)]
+/// Configured joint limits, joints J1..J6.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct LimitsMsg {
+    /// Lower position bound, rad.
     pos_min: [Num; NUM_JOINTS],
+    /// Upper position bound, rad.
     pos_max: [Num; NUM_JOINTS],
+    /// Velocity bound, rad/s.
     vel: [Num; NUM_JOINTS],
+    /// Acceleration bound, rad/s^2.
     acc: [Num; NUM_JOINTS],
+    /// Jerk bound, rad/s^3.
     jerk: [Num; NUM_JOINTS],
 }
 
-/// [`LinkSample`] as a recording stores it. Read back with defaults, so that
-/// a recording of contract version 2 (without a link) still reads.
-#[derive(Serialize, Deserialize)]
+/// The backend's link to the arm (mimic_shm_types::LinkSample); state 'none'
+/// and all zero for the sim. Read back with defaults, so that a recording of
+/// contract version 2 (without a link) still reads.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct LinkMsg {
+    /// Link state name: none (no link, the sim), up, down.
     #[serde(skip_deserializing)]
     state: Name,
+    /// Link state code (what is read back).
     state_code: u32,
+    /// Session id in use, 0 before the first handshake.
     session: u32,
+    /// States accepted from the arm since the daemon started.
     received: u64,
+    /// States lost: gaps between accepted sequences.
     lost: u64,
+    /// Control cycles without a fresh state.
     late: u64,
+    /// Datagrams the decoder refused.
     corrupt: u64,
+    /// Duplicates of the last accepted state.
     duplicated: u64,
+    /// States older than the last accepted one.
     out_of_order: u64,
+    /// Well-formed packets refused: other address, session or kind.
     refused: u64,
+    /// Setpoints the socket failed to send.
     send_errors: u64,
+    /// The arm's STATUS_* bits: 1 enabled, 2 protective_stop, 4 watchdog, 8
+    /// setpoint_rejected, 16 estop.
     arm_status: u32,
+    /// The arm's fault code (0 none, 1 watchdog, 2 setpoint_jump, 3
+    /// joint_limit, 4 following_error, 5 not_in_session).
     arm_fault: u32,
+    /// States in a row the arm saw unanswered.
     arm_missed_replies: u32,
+    /// Round trip in arm periods (sequence - last_echo).
     echo_lag: u32,
 }
 
@@ -251,29 +298,49 @@ impl Default for LinkMsg {
     }
 }
 
-#[derive(Serialize, Deserialize)]
+/// One control cycle of mimicd (mimic_shm_types::StateSample).
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct StateMsg {
+    /// Control cycle since the daemon started.
     cycle: u64,
+    /// Control time, seconds (cycle * period_s).
     time_s: Num,
+    /// Control period, seconds.
     period_s: Num,
+    /// Mode name: idle, moving, stopping, estopped, faulted.
     #[serde(skip_deserializing)]
     mode: Name,
+    /// Mode code (what is read back).
     mode_code: u32,
+    /// Fault name, 'none' when there is no fault.
     #[serde(skip_deserializing)]
     fault: Name,
+    /// Fault code.
     fault_code: u32,
+    /// 0-based joint the fault refers to, null if none.
     fault_joint: Option<u32>,
+    /// Goal being or last executed, 0 if none yet.
     goal_id: u64,
+    /// Measured joint positions, rad, joints J1..J6.
     joints: [Num; NUM_JOINTS],
+    /// Measured joint velocities, rad/s, joints J1..J6.
     joint_vel: [Num; NUM_JOINTS],
+    /// Commanded joint positions, rad, joints J1..J6.
     setpoint: [Num; NUM_JOINTS],
+    /// Commanded joint velocities, rad/s, joints J1..J6.
     setpoint_vel: [Num; NUM_JOINTS],
+    /// Commanded joint accelerations, rad/s^2, joints J1..J6.
     setpoint_acc: [Num; NUM_JOINTS],
+    /// End-effector (flange) position x, y, z, metres, base frame.
     ee: [Num; 3],
+    /// Deadlines missed since start.
     deadline_misses: u64,
+    /// Time the previous cycle's work took, nanoseconds.
     compute_ns: u64,
+    /// Backend name.
     #[serde(skip_deserializing)]
     backend: Name,
+    /// Backend code.
     backend_code: u32,
     #[serde(default)]
     link: LinkMsg,
@@ -351,19 +418,30 @@ pub(crate) fn decode_state(data: &[u8]) -> serde_json::Result<StateSample> {
 // ---------------------------------------------------------------------------
 // Goal events
 
-#[derive(Serialize, Deserialize)]
+/// A goal started, finished or was aborted (mimic_shm_types::GoalEvent).
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct EventMsg {
+    /// Control cycle of the event.
     cycle: u64,
+    /// Control time, seconds.
     time_s: Num,
+    /// Started, finished, aborted.
     #[serde(skip_deserializing)]
     kind: Name,
+    /// Event kind code.
     kind_code: u32,
+    /// Abort reason name, 'none' unless aborted.
     #[serde(skip_deserializing)]
     reason: Name,
+    /// Abort reason code.
     reason_code: u32,
+    /// The goal.
     goal_id: u64,
+    /// The request that started the goal.
     request_id: u64,
+    /// Measured joint positions at the event, rad, joints J1..J6.
     joints: [Num; NUM_JOINTS],
+    /// End-effector position at the event, metres.
     ee: [Num; 3],
 }
 
@@ -407,12 +485,18 @@ pub(crate) fn decode_event(data: &[u8]) -> serde_json::Result<GoalEvent> {
 // ---------------------------------------------------------------------------
 // Commands
 
-#[derive(Serialize, Deserialize)]
+/// A cylinder obstacle on the table.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct ObstacleMsg {
+    /// Obstacle id (0: none).
     id: u64,
+    /// Centre x, metres, base frame.
     x: Num,
+    /// Centre y, metres, base frame.
     y: Num,
+    /// Radius, metres.
     radius: Num,
+    /// Height above the table, metres.
     height: Num,
 }
 
@@ -438,52 +522,82 @@ impl ObstacleMsg {
     }
 }
 
-#[derive(Serialize, Deserialize)]
+/// The goal of a move, as sent.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct GoalMsg {
+    /// Joint or plane.
     #[serde(skip_deserializing)]
     space: Name,
+    /// Goal space code.
     space_code: u32,
+    /// Waypoints or dct.
     #[serde(skip_deserializing)]
     form: Name,
+    /// Goal form code.
     form_code: u32,
+    /// Waypoints, or DCT coefficients per axis.
     count: u32,
+    /// DCT: waypoints the coefficients decode to.
     samples: u32,
+    /// Duration, seconds.
     duration_s: Num,
-    /// Rows `0..count` (clamped to `MAX_WAYPOINTS`), and any later rows up to
-    /// the last one that is not all zero, so that the goal is rebuilt exactly.
+    /// Waypoint or coefficient rows (plane goals use the first two values of
+    /// a row): rows `0..count` (clamped to `MAX_WAYPOINTS`), and any later
+    /// rows up to the last one that is not all zero, as sent, so that the
+    /// goal is rebuilt exactly.
     points: Vec<[Num; NUM_JOINTS]>,
 }
 
-#[derive(Serialize, Deserialize)]
+/// The request as the loop saw it.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct RequestMsg {
+    /// Move, stop, estop, reset, add_obstacle, remove_obstacle.
     #[serde(skip_deserializing)]
     kind: Name,
+    /// Command kind code.
     kind_code: u32,
+    /// Chosen by the client.
     request_id: u64,
+    /// Cycle the command was scheduled for, 0 for as soon as possible.
     at_cycle: u64,
+    /// Header magic as sent.
     magic: u32,
+    /// Header contract version as sent.
     version: u32,
+    /// Reserved field as sent.
     reserved: u32,
     obstacle: ObstacleMsg,
     goal: GoalMsg,
 }
 
-#[derive(Serialize, Deserialize)]
+/// The reply, with the cycle the command took effect at.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct ReplyMsg {
+    /// Accepted or rejected.
     #[serde(skip_deserializing)]
     status: Name,
+    /// Reply status code.
     status_code: u32,
+    /// Reject reason name, null when accepted.
     #[serde(skip_deserializing)]
     reason: Option<Name>,
+    /// Reject reason code, 0 when accepted.
     reason_code: u32,
+    /// The request's id.
     request_id: u64,
+    /// Goal (move) or obstacle (add_obstacle) id, 0 otherwise.
     goal_id: u64,
+    /// Control cycle the command took effect or was rejected at.
     cycle: u64,
+    /// Offending waypoint, coefficient or joint, null if none.
     index: Option<u32>,
 }
 
-#[derive(Serialize, Deserialize)]
+/// A command the control loop handled, with its reply
+/// (mimic_shm_types::CommandRecord).
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct CommandMsg {
+    /// Position in the order the loop handled commands, from 0.
     sequence: u64,
     reply: ReplyMsg,
     request: RequestMsg,
@@ -606,14 +720,23 @@ pub(crate) fn decode_command(data: &[u8]) -> serde_json::Result<CommandRecord> {
 // ---------------------------------------------------------------------------
 // Scene
 
-#[derive(Serialize, Deserialize)]
+/// A revision of the workspace scene (mimic_shm_types::SceneSample).
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct SceneMsg {
+    /// Scene revision, from 1.
     revision: u64,
+    /// Control cycle this revision took effect at.
     cycle: u64,
+    /// Number of obstacles.
     count: u32,
+    /// Table surface height, metres, base frame.
     table_z: Num,
+    /// The workspace quadrilateral on the table, corners (x, y, metres) in
+    /// order.
     workspace: [[Num; 2]; 4],
+    /// Radius of the marker disc above the gripper, metres.
     marker_radius: Num,
+    /// Height of the marker disc above the flange, metres.
     marker_offset: Num,
     /// Entries `0..count`, and any later ones that are not all zero.
     obstacles: Vec<ObstacleMsg>,
@@ -675,18 +798,30 @@ pub(crate) fn decode_scene(data: &[u8]) -> serde_json::Result<SceneSample> {
 // ---------------------------------------------------------------------------
 // Markers
 
-#[derive(Serialize, Deserialize)]
+/// Where the marker above the gripper was seen in one camera frame.
+#[derive(Serialize, Deserialize, JsonSchema)]
 struct MarkerMsg {
+    /// Camera frame number since the daemon started.
     frame: u64,
+    /// Control cycle the frame was taken at.
     cycle: u64,
+    /// Control time, seconds.
     time_s: Num,
+    /// Whether the marker was found.
     found: bool,
+    /// Marker centre u (right), pixels; null when not found.
     u: Option<Num>,
+    /// Marker centre v (down), pixels; null when not found.
     v: Option<Num>,
+    /// Why (not) found.
     status: String,
+    /// Marker pixels counted, null for a point (fast-mode) frame.
     pixels: Option<u64>,
+    /// Image width, pixels.
     width: u32,
+    /// Image height, pixels.
     height: u32,
+    /// Scene revision the frame shows.
     scene_revision: u64,
 }
 
@@ -781,66 +916,18 @@ pub(crate) fn decode_image(data: &[u8]) -> Result<Vec<u8>, String> {
 // ---------------------------------------------------------------------------
 // JSON Schemas
 
-fn num(description: &str) -> Value {
-    json!({
-        "type": ["number", "string"],
-        "description": format!("{description} (NaN and infinities as the strings \"NaN\", \"Infinity\", \"-Infinity\")"),
-    })
-}
-
-fn vector(n: usize, description: &str) -> Value {
-    json!({
-        "type": "array",
-        "minItems": n,
-        "maxItems": n,
-        "items": { "type": ["number", "string"] },
-        "description": description,
-    })
-}
-
-fn joints(description: &str) -> Value {
-    vector(NUM_JOINTS, &format!("{description}, joints J1..J6"))
-}
-
-fn integer(description: &str) -> Value {
-    json!({ "type": "integer", "minimum": 0, "description": description })
-}
-
-fn optional_integer(description: &str) -> Value {
-    json!({ "type": ["integer", "null"], "minimum": 0, "description": description })
-}
-
-fn text(description: &str) -> Value {
-    json!({ "type": "string", "description": description })
-}
-
-fn object(title: &str, description: &str, properties: Value) -> Value {
-    let required: Vec<String> = properties
-        .as_object()
-        .map(|p| p.keys().cloned().collect())
-        .unwrap_or_default();
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": title,
-        "description": description,
-        "type": "object",
-        "properties": properties,
-        "required": required,
-    })
-}
-
-fn obstacle_schema() -> Value {
-    json!({
-        "type": "object",
-        "properties": {
-            "id": integer("obstacle id (0: none)"),
-            "x": num("centre x, metres, base frame"),
-            "y": num("centre y, metres, base frame"),
-            "radius": num("radius, metres"),
-            "height": num("height above the table, metres"),
-        },
-        "required": ["id", "x", "y", "radius", "height"],
-    })
+/// The JSON Schema of what `T` serialises to, every subschema inline, titled
+/// `title`.
+fn derived<T: JsonSchema>(title: &str) -> Value {
+    let mut settings = SchemaSettings::draft2020_12();
+    settings.inline_subschemas = true;
+    settings.contract = Contract::Serialize;
+    let schema = settings.into_generator().into_root_schema_for::<T>();
+    let mut value = Value::from(schema);
+    if let Some(object) = value.as_object_mut() {
+        object.insert("title".into(), Value::from(title));
+    }
+    value
 }
 
 /// The JSON Schema of the messages on `topic`; `None` for an unknown topic.
@@ -848,171 +935,11 @@ pub fn schema_json(topic: &str) -> Option<Value> {
     let spec = channel_spec(topic)?;
     let title = spec.schema_name;
     Some(match topic {
-        TOPIC_STATE => object(
-            title,
-            "One control cycle of mimicd (mimic_shm_types::StateSample)",
-            json!({
-                "cycle": integer("control cycle since the daemon started"),
-                "time_s": num("control time, seconds (cycle * period_s)"),
-                "period_s": num("control period, seconds"),
-                "mode": text("mode name: idle, moving, stopping, estopped, faulted"),
-                "mode_code": integer("mode code (what is read back)"),
-                "fault": text("fault name, 'none' when there is no fault"),
-                "fault_code": integer("fault code"),
-                "fault_joint": optional_integer("0-based joint the fault refers to, null if none"),
-                "goal_id": integer("goal being or last executed, 0 if none yet"),
-                "joints": joints("measured joint positions, rad"),
-                "joint_vel": joints("measured joint velocities, rad/s"),
-                "setpoint": joints("commanded joint positions, rad"),
-                "setpoint_vel": joints("commanded joint velocities, rad/s"),
-                "setpoint_acc": joints("commanded joint accelerations, rad/s^2"),
-                "ee": vector(3, "end-effector (flange) position x, y, z, metres, base frame"),
-                "deadline_misses": integer("deadlines missed since start"),
-                "compute_ns": integer("time the previous cycle's work took, nanoseconds"),
-                "backend": text("backend name"),
-                "backend_code": integer("backend code"),
-                "link": {
-                    "type": "object",
-                    "description": "the backend's link to the arm (mimic_shm_types::LinkSample); state 'none' and all zero for the sim",
-                    "properties": {
-                        "state": text("link state name: none (no link, the sim), up, down"),
-                        "state_code": integer("link state code (what is read back)"),
-                        "session": integer("session id in use, 0 before the first handshake"),
-                        "received": integer("states accepted from the arm since the daemon started"),
-                        "lost": integer("states lost: gaps between accepted sequences"),
-                        "late": integer("control cycles without a fresh state"),
-                        "corrupt": integer("datagrams the decoder refused"),
-                        "duplicated": integer("duplicates of the last accepted state"),
-                        "out_of_order": integer("states older than the last accepted one"),
-                        "refused": integer("well-formed packets refused: other address, session or kind"),
-                        "send_errors": integer("setpoints the socket failed to send"),
-                        "arm_status": integer("the arm's STATUS_* bits: 1 enabled, 2 protective_stop, 4 watchdog, 8 setpoint_rejected, 16 estop"),
-                        "arm_fault": integer("the arm's fault code (0 none, 1 watchdog, 2 setpoint_jump, 3 joint_limit, 4 following_error, 5 not_in_session)"),
-                        "arm_missed_replies": integer("states in a row the arm saw unanswered"),
-                        "echo_lag": integer("round trip in arm periods (sequence - last_echo)"),
-                    },
-                    "required": ["state", "state_code", "session", "received", "lost", "late", "corrupt", "duplicated", "out_of_order", "refused", "send_errors", "arm_status", "arm_fault", "arm_missed_replies", "echo_lag"],
-                },
-                "limits": {
-                    "type": "object",
-                    "description": "configured joint limits",
-                    "properties": {
-                        "pos_min": joints("lower position bound, rad"),
-                        "pos_max": joints("upper position bound, rad"),
-                        "vel": joints("velocity bound, rad/s"),
-                        "acc": joints("acceleration bound, rad/s^2"),
-                        "jerk": joints("jerk bound, rad/s^3"),
-                    },
-                    "required": ["pos_min", "pos_max", "vel", "acc", "jerk"],
-                },
-            }),
-        ),
-        TOPIC_GOAL_EVENTS => object(
-            title,
-            "A goal started, finished or was aborted (mimic_shm_types::GoalEvent)",
-            json!({
-                "cycle": integer("control cycle of the event"),
-                "time_s": num("control time, seconds"),
-                "kind": text("started, finished, aborted"),
-                "kind_code": integer("event kind code"),
-                "reason": text("abort reason name, 'none' unless aborted"),
-                "reason_code": integer("abort reason code"),
-                "goal_id": integer("the goal"),
-                "request_id": integer("the request that started the goal"),
-                "joints": joints("measured joint positions at the event, rad"),
-                "ee": vector(3, "end-effector position at the event, metres"),
-            }),
-        ),
-        TOPIC_COMMANDS => object(
-            title,
-            "A command the control loop handled, with its reply (mimic_shm_types::CommandRecord)",
-            json!({
-                "sequence": integer("position in the order the loop handled commands, from 0"),
-                "reply": {
-                    "type": "object",
-                    "properties": {
-                        "status": text("accepted or rejected"),
-                        "status_code": integer("reply status code"),
-                        "reason": { "type": ["string", "null"], "description": "reject reason name, null when accepted" },
-                        "reason_code": integer("reject reason code, 0 when accepted"),
-                        "request_id": integer("the request's id"),
-                        "goal_id": integer("goal (move) or obstacle (add_obstacle) id, 0 otherwise"),
-                        "cycle": integer("control cycle the command took effect or was rejected at"),
-                        "index": optional_integer("offending waypoint, coefficient or joint, null if none"),
-                    },
-                    "required": ["status_code", "reason_code", "request_id", "goal_id", "cycle", "index"],
-                },
-                "request": {
-                    "type": "object",
-                    "properties": {
-                        "kind": text("move, stop, estop, reset, add_obstacle, remove_obstacle"),
-                        "kind_code": integer("command kind code"),
-                        "request_id": integer("chosen by the client"),
-                        "at_cycle": integer("cycle the command was scheduled for, 0 for as soon as possible"),
-                        "magic": integer("header magic as sent"),
-                        "version": integer("header contract version as sent"),
-                        "reserved": integer("reserved field as sent"),
-                        "obstacle": obstacle_schema(),
-                        "goal": {
-                            "type": "object",
-                            "properties": {
-                                "space": text("joint or plane"),
-                                "space_code": integer("goal space code"),
-                                "form": text("waypoints or dct"),
-                                "form_code": integer("goal form code"),
-                                "count": integer("waypoints, or DCT coefficients per axis"),
-                                "samples": integer("DCT: waypoints the coefficients decode to"),
-                                "duration_s": num("duration, seconds"),
-                                "points": {
-                                    "type": "array",
-                                    "items": joints("waypoint or coefficient row (plane goals use the first two)"),
-                                    "description": "rows 0..count (and any later non-zero rows, as sent)",
-                                },
-                            },
-                            "required": ["space_code", "form_code", "count", "samples", "duration_s", "points"],
-                        },
-                    },
-                    "required": ["kind_code", "request_id", "at_cycle", "magic", "version", "reserved", "obstacle", "goal"],
-                },
-            }),
-        ),
-        TOPIC_SCENE => object(
-            title,
-            "A revision of the workspace scene (mimic_shm_types::SceneSample)",
-            json!({
-                "revision": integer("scene revision, from 1"),
-                "cycle": integer("control cycle this revision took effect at"),
-                "count": integer("number of obstacles"),
-                "table_z": num("table surface height, metres, base frame"),
-                "workspace": {
-                    "type": "array",
-                    "minItems": 4,
-                    "maxItems": 4,
-                    "items": vector(2, "corner x, y, metres"),
-                    "description": "the workspace quadrilateral on the table, corners in order",
-                },
-                "marker_radius": num("radius of the marker disc above the gripper, metres"),
-                "marker_offset": num("height of the marker disc above the flange, metres"),
-                "obstacles": { "type": "array", "items": obstacle_schema() },
-            }),
-        ),
-        TOPIC_MARKERS => object(
-            title,
-            "Where the marker above the gripper was seen in one camera frame",
-            json!({
-                "frame": integer("camera frame number since the daemon started"),
-                "cycle": integer("control cycle the frame was taken at"),
-                "time_s": num("control time, seconds"),
-                "found": { "type": "boolean", "description": "whether the marker was found" },
-                "u": { "type": ["number", "null"], "description": "marker centre u (right), pixels; null when not found" },
-                "v": { "type": ["number", "null"], "description": "marker centre v (down), pixels; null when not found" },
-                "status": text("why (not) found"),
-                "pixels": optional_integer("marker pixels counted, null for a point (fast-mode) frame"),
-                "width": integer("image width, pixels"),
-                "height": integer("image height, pixels"),
-                "scene_revision": integer("scene revision the frame shows"),
-            }),
-        ),
+        TOPIC_STATE => derived::<StateMsg>(title),
+        TOPIC_GOAL_EVENTS => derived::<EventMsg>(title),
+        TOPIC_COMMANDS => derived::<CommandMsg>(title),
+        TOPIC_SCENE => derived::<SceneMsg>(title),
+        TOPIC_MARKERS => derived::<MarkerMsg>(title),
         TOPIC_CAMERA => json!({
             "title": "foxglove.CompressedImage",
             "description": "A compressed image",
@@ -1086,6 +1013,180 @@ mod tests {
         assert!(serde_json::from_str::<Num>("\"nan\"").is_err());
         assert!(serde_json::from_str::<Num>("\"NaN(0x0000000000000001)\"").is_err());
         assert_eq!(serde_json::from_str::<Num>("3").unwrap().0, 3.0);
+    }
+
+    /// Whether `value` has the shape `schema` describes: types, properties,
+    /// required keys, array items and lengths, minimums (what the derived
+    /// schemas use).
+    fn conforms(value: &Value, schema: &Value, at: &str) -> Result<(), String> {
+        let types: Vec<&str> = match &schema["type"] {
+            Value::String(t) => vec![t.as_str()],
+            Value::Array(ts) => ts.iter().filter_map(Value::as_str).collect(),
+            _ => vec![],
+        };
+        let kind = match value {
+            Value::Null => "null",
+            Value::Bool(_) => "boolean",
+            Value::Number(n) if n.is_u64() || n.is_i64() => "integer",
+            Value::Number(_) => "number",
+            Value::String(_) => "string",
+            Value::Array(_) => "array",
+            Value::Object(_) => "object",
+        };
+        let fits = types.is_empty()
+            || types.contains(&kind)
+            || (kind == "integer" && types.contains(&"number"));
+        if !fits {
+            return Err(format!("{at}: {kind}, the schema says {types:?}"));
+        }
+        if let (Some(min), Some(v)) = (schema["minimum"].as_f64(), value.as_f64())
+            && v < min
+        {
+            return Err(format!("{at}: {v} below the minimum {min}"));
+        }
+        if let Value::Object(map) = value {
+            let properties = schema["properties"].as_object();
+            for key in map.keys() {
+                let sub = properties
+                    .and_then(|p| p.get(key))
+                    .ok_or_else(|| format!("{at}.{key}: not in the schema"))?;
+                conforms(&map[key], sub, &format!("{at}.{key}"))?;
+            }
+            for key in schema["required"].as_array().into_iter().flatten() {
+                let key = key.as_str().unwrap_or_default();
+                if !map.contains_key(key) {
+                    return Err(format!("{at}.{key}: required but missing"));
+                }
+            }
+        }
+        if let Value::Array(items) = value {
+            if let Some(n) = schema["minItems"].as_u64()
+                && (items.len() as u64) < n
+            {
+                return Err(format!("{at}: {} items, at least {n}", items.len()));
+            }
+            if let Some(n) = schema["maxItems"].as_u64()
+                && (items.len() as u64) > n
+            {
+                return Err(format!("{at}: {} items, at most {n}", items.len()));
+            }
+            for (i, item) in items.iter().enumerate() {
+                conforms(item, &schema["items"], &format!("{at}[{i}]"))?;
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn every_message_conforms_to_its_derived_schema() {
+        let mut state = StateSample::zeroed();
+        state.joints[2] = f64::NAN;
+        state.fault_joint = 3;
+        let mut out = Vec::new();
+        encode_state(&state, &mut out).unwrap();
+        let mut messages = vec![(TOPIC_STATE, out)];
+        let event = GoalEvent {
+            header: Header::CURRENT,
+            kind: GoalEventKind::Finished.code(),
+            reason: 0,
+            goal_id: 2,
+            request_id: 1,
+            cycle: 900,
+            time_s: 0.9,
+            joints: [0.1; NUM_JOINTS],
+            ee: [0.6, 0.1, 0.3],
+        };
+        let mut out = Vec::new();
+        encode_event(&event, &mut out).unwrap();
+        messages.push((TOPIC_GOAL_EVENTS, out));
+        let record = CommandRecord {
+            header: Header::CURRENT,
+            sequence: 4,
+            request: CommandRequest::plane_move(1, 2.0, &[[0.6, 0.1], [0.7, 0.0]]).unwrap(),
+            reply: CommandReply::accepted(1, 2, 100),
+        };
+        let mut out = Vec::new();
+        encode_command(&record, &mut out).unwrap();
+        messages.push((TOPIC_COMMANDS, out));
+        let mut scene = SceneSample::empty();
+        scene.count = 1;
+        scene.obstacles[0] = Obstacle {
+            id: 1,
+            x: 0.6,
+            y: 0.1,
+            radius: 0.05,
+            height: 0.3,
+        };
+        let mut out = Vec::new();
+        encode_scene(&scene, &mut out).unwrap();
+        messages.push((TOPIC_SCENE, out));
+        for found in [true, false] {
+            let marker = MarkerRecord {
+                frame: 1,
+                cycle: 40,
+                time_s: 0.04,
+                found,
+                u: found.then_some(400.5),
+                v: found.then_some(300.25),
+                status: "found".into(),
+                pixels: found.then_some(120),
+                width: 800,
+                height: 600,
+                scene_revision: 1,
+            };
+            let mut out = Vec::new();
+            encode_marker(&marker, &mut out).unwrap();
+            messages.push((TOPIC_MARKERS, out));
+        }
+        let mut out = Vec::new();
+        encode_image(b"png", 1_500_000_000, &mut out).unwrap();
+        messages.push((TOPIC_CAMERA, out));
+        for (topic, bytes) in messages {
+            let value: Value = serde_json::from_slice(&bytes).unwrap();
+            let schema = schema_json(topic).unwrap();
+            conforms(&value, &schema, topic).unwrap();
+        }
+        // And the checker does catch a stray key and a wrong type.
+        let schema = schema_json(TOPIC_GOAL_EVENTS).unwrap();
+        let mut out = Vec::new();
+        encode_event(&event, &mut out).unwrap();
+        let mut value: Value = serde_json::from_slice(&out).unwrap();
+        value["cycle"] = json!("soon");
+        assert!(conforms(&value, &schema, "e").is_err());
+        value["cycle"] = json!(1);
+        value["extra"] = json!(1);
+        assert!(conforms(&value, &schema, "e").is_err());
+    }
+
+    #[test]
+    fn derived_schemas_describe_every_property_and_keep_the_float_strings() {
+        for topic in [
+            TOPIC_STATE,
+            TOPIC_GOAL_EVENTS,
+            TOPIC_COMMANDS,
+            TOPIC_SCENE,
+            TOPIC_MARKERS,
+        ] {
+            let schema = schema_json(topic).unwrap();
+            assert_eq!(
+                schema["$schema"],
+                "https://json-schema.org/draft/2020-12/schema"
+            );
+            assert!(schema["description"].is_string(), "{topic}");
+            for (key, property) in schema["properties"].as_object().unwrap() {
+                assert!(
+                    property["description"].is_string(),
+                    "{topic}: {key} has no description"
+                );
+            }
+        }
+        let state = schema_json(TOPIC_STATE).unwrap();
+        assert_eq!(
+            state["properties"]["time_s"]["type"],
+            json!(["number", "string"])
+        );
+        assert_eq!(state["properties"]["joints"]["maxItems"], 6);
+        assert!(state["$defs"].is_null(), "every subschema is inline");
     }
 
     #[test]
