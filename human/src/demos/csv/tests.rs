@@ -335,3 +335,32 @@ fn writers_refuse_bad_demos() {
         "demo `b`: is 3D in a file of 2D demos"
     );
 }
+
+#[test]
+fn image_axes_read_u_v_and_name_them_in_errors() {
+    let image = ReadOptions {
+        axes: Axes::Image,
+        ..ReadOptions::default()
+    };
+    let d = read_points("demo,t,v,u\na,0,2,1\na,1,4,3\n".as_bytes(), "i.csv", &image).unwrap();
+    assert_eq!((d[0].dim, d[0].points[1]), (2, Vector3::new(3.0, 4.0, 0.0)));
+    let e = |text: &str| err(read_points(text.as_bytes(), "i.csv", &image));
+    assert_eq!(
+        e("demo,t,u,v\na,0,1,oops\n"),
+        "i.csv:2:4 (column `v`): `oops` is not a number"
+    );
+    assert!(
+        e("demo,t,u\na,0,1\n").contains("`v`"),
+        "{}",
+        e("demo,t,u\na,0,1\n")
+    );
+    assert!(e("demo,t,u\na,0,1\n").contains("demo,t,u,v"));
+    // Image axes know no x, y or z; table axes know no u, v.
+    assert!(
+        e("demo,t,x,y\na,0,1,2\n").contains("unknown column"),
+        "{}",
+        e("demo,t,x,y\na,0,1,2\n")
+    );
+    assert!(e("demo,t,u,v,z\na,0,1,2,3\n").contains("unknown column"));
+    assert!(err(points("demo,t,u,v\na,0,1,2\n", None)).contains("unknown column"));
+}
