@@ -16,5 +16,6 @@ mod controller_invariants;
 mod ipc_roundtrip;
 mod mimicd;
 mod no_alloc_loop;
+mod relay;
 mod udp_backend;
 mod udp_status;

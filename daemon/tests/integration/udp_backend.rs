@@ -25,6 +25,8 @@ use mimic_sim::SimConfig;
 use mimic_sim::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
 use mimic_test_support::count_allocations;
 
+use crate::relay::Relay;
+
 // ---------------------------------------------------------------------------
 // Counting allocator: counts allocations of the current thread while enabled.
 
@@ -97,76 +99,6 @@ impl Cycler {
         let measured = read?;
         written?;
         Ok(measured)
-    }
-}
-
-/// A relay between driver and emulator, pumped from the test thread: it
-/// forwards both ways, keeps the arm's last datagrams for replays, can inject
-/// datagrams as if from the arm, and can cut the link.
-struct Relay {
-    socket: UdpSocket,
-    arm: SocketAddr,
-    driver: Option<SocketAddr>,
-    cut: bool,
-    /// The arm's datagrams, newest last (at most 64).
-    history: Vec<Vec<u8>>,
-}
-
-impl Relay {
-    fn new(arm: SocketAddr) -> Relay {
-        let socket = UdpSocket::bind(loopback_any()).unwrap();
-        socket.set_nonblocking(true).unwrap();
-        Relay {
-            socket,
-            arm,
-            driver: None,
-            cut: false,
-            history: Vec::new(),
-        }
-    }
-
-    fn addr(&self) -> SocketAddr {
-        self.socket.local_addr().unwrap()
-    }
-
-    fn pump(&mut self) {
-        let mut buf = [0u8; 2048];
-        for _ in 0..256 {
-            let Ok((n, from)) = self.socket.recv_from(&mut buf) else {
-                break;
-            };
-            if self.cut {
-                continue;
-            }
-            if from == self.arm {
-                self.history.push(buf[..n].to_vec());
-                if self.history.len() > 64 {
-                    self.history.remove(0);
-                }
-                if let Some(driver) = self.driver {
-                    let _ = self.socket.send_to(&buf[..n], driver);
-                }
-            } else {
-                self.driver = Some(from);
-                let _ = self.socket.send_to(&buf[..n], self.arm);
-            }
-        }
-    }
-
-    /// Sends `bytes` to the driver as if from the arm.
-    fn inject(&self, bytes: &[u8]) {
-        self.socket.send_to(bytes, self.driver.unwrap()).unwrap();
-    }
-
-    /// The arm's `back`-th newest state datagram (0: the newest).
-    fn state(&self, back: usize) -> Vec<u8> {
-        self.history
-            .iter()
-            .rev()
-            .filter(|d| matches!(udp::decode(d), Ok(Packet::State(_))))
-            .nth(back)
-            .unwrap()
-            .clone()
     }
 }
 

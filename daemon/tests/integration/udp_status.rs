@@ -4,10 +4,7 @@
 //! link-lost fault must reach every `StateSample` a client reads.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::net::{SocketAddr, UdpSocket};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 use mimic_client::Client;
@@ -16,71 +13,10 @@ use mimic_shm_types::{BackendCode, FaultCode, LinkState, Mode, StateSample};
 use mimic_sim::emulator::{Emulator, EmulatorConfig};
 
 use crate::mimicd::Mimicd;
+use crate::relay::RelayThread;
 
 /// Cycles without a fresh state that fault the daemon (`[udp] max_lost_states`).
 const MAX_LOST: u64 = 20;
-
-/// A UDP relay between the daemon and the arm that can cut the link
-/// silently (no `Bye`: packets just stop).
-struct Relay {
-    addr: SocketAddr,
-    cut: Arc<AtomicBool>,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
-}
-
-impl Relay {
-    fn start(arm: SocketAddr) -> Relay {
-        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
-        socket
-            .set_read_timeout(Some(Duration::from_millis(5)))
-            .unwrap();
-        let addr = socket.local_addr().unwrap();
-        let cut = Arc::new(AtomicBool::new(false));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (c, st) = (Arc::clone(&cut), Arc::clone(&stop));
-        let thread = std::thread::spawn(move || {
-            let mut buf = [0u8; 2048];
-            let mut daemon: Option<SocketAddr> = None;
-            while !st.load(Ordering::Relaxed) {
-                let Ok((len, from)) = socket.recv_from(&mut buf) else {
-                    continue;
-                };
-                if c.load(Ordering::Relaxed) {
-                    continue;
-                }
-                let to = if from == arm {
-                    daemon
-                } else {
-                    daemon = Some(from);
-                    Some(arm)
-                };
-                if let Some(to) = to {
-                    let _ = socket.send_to(&buf[..len], to);
-                }
-            }
-        });
-        Relay {
-            addr,
-            cut,
-            stop,
-            thread: Some(thread),
-        }
-    }
-
-    fn set_cut(&self, cut: bool) {
-        self.cut.store(cut, Ordering::Relaxed);
-    }
-}
-
-impl Drop for Relay {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
 
 /// `mimicd` from a TOML file: the UDP backend to `robot`, the real-time clock.
 fn start_daemon(robot: SocketAddr) -> Mimicd {
@@ -131,7 +67,7 @@ fn the_udp_links_counters_arm_status_and_loss_reach_the_state_stream() {
         },
     )
     .unwrap();
-    let relay = Relay::start(emulator.local_addr());
+    let relay = RelayThread::start(emulator.local_addr());
     let mut d = start_daemon(relay.addr);
     let mut client = d.connect();
 
