@@ -29,6 +29,7 @@
 //! `kind_code`, ...) beside their names (`mode`, `kind`, ...) for people; the
 //! codes are what is read back.
 
+mod num;
 mod reader;
 mod schema;
 mod writer;
