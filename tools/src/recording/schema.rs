@@ -20,8 +20,8 @@ use mimic_shm_types::{
     GoalEventKind, GoalForm, GoalSpace, Header, LimitSet, LinkSample, LinkState, MAX_WAYPOINTS,
     Mode, NUM_JOINTS, RejectReason, SceneSample, StateSample,
 };
-use schemars::generate::{Contract, SchemaSettings};
 use schemars::JsonSchema;
+use schemars::generate::{Contract, SchemaSettings};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
