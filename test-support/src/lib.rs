@@ -152,6 +152,7 @@ mod tests {
             panic!("a failing timing test");
         })
         .join();
+        assert!(TIMING.is_poisoned());
         drop(shared());
         drop(exclusive());
     }

@@ -22,9 +22,8 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
-use mimic_learner::figure_style::{self, FONT, TABLEAU10};
+use mimic_learner::figure_style::{self, TABLEAU10, bold, font};
 
 use crate::recording::Recording;
 
@@ -195,14 +194,6 @@ type DrawResult = Result<(), String>;
 
 fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
-}
-
-fn font(size: f64) -> TextStyle<'static> {
-    TextStyle::from((FONT, size).into_font())
-}
-
-fn bold(size: f64) -> TextStyle<'static> {
-    TextStyle::from((FONT, size, FontStyle::Bold).into_font())
 }
 
 /// A range around `values` (finite ones), padded by 5 % (at least `min_span`).

@@ -17,7 +17,7 @@ const PATIENCE: Duration = Duration::from_secs(20);
 
 pub struct Mimicd {
     child: Child,
-    pub prefix: String,
+    prefix: String,
     log: PathBuf,
     config: Option<PathBuf>,
 }

@@ -1344,7 +1344,7 @@ fn read_csv_text(
     });
     let mut axes = Axes::Table;
     if let Some(line) = header {
-        let cols = header_columns(line.trim_end_matches('\r'));
+        let cols = header_columns(line);
         let has = |n: &str| cols.iter().any(|c| c == n);
         let (u, v, x, y) = (has("u"), has("v"), has("x"), has("y"));
         if has("z") {
