@@ -40,13 +40,35 @@ use crate::demos::{ChainDemo, ConstraintTable, DemoSet, PointDemo};
 use crate::human::{ShapeKind, path_distance};
 use nalgebra::Vector3;
 
-/// Mean and standard deviation of per-demo errors.
+/// Mean, spread and quantiles of per-demo errors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
     /// Mean of the per-demo errors.
     pub mean_error: f64,
     /// Population standard deviation of the per-demo errors.
     pub std_error: f64,
+    /// Median of the per-demo errors.
+    #[serde(default = "nan")]
+    pub median_error: f64,
+    /// 90th percentile (nearest rank) of the per-demo errors.
+    #[serde(default = "nan")]
+    pub p90_error: f64,
+    /// The worst test demo's error (with leave-one-out, the worst fold).
+    #[serde(default = "nan")]
+    pub max_error: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// The `p`-quantile of sorted `v` by nearest rank (NaN for none).
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = (p * sorted.len() as f64).ceil() as usize;
+    sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
 impl ErrorStats {
@@ -55,9 +77,19 @@ impl ErrorStats {
         let n = errors.len() as f64;
         let mean = errors.iter().sum::<f64>() / n;
         let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+        let mut sorted = errors.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let median = match sorted.len() {
+            0 => f64::NAN,
+            k if k % 2 == 1 => sorted[k / 2],
+            k => 0.5 * (sorted[k / 2 - 1] + sorted[k / 2]),
+        };
         Self {
             mean_error: mean,
             std_error: var.sqrt(),
+            median_error: median,
+            p90_error: quantile(&sorted, 0.9),
+            max_error: sorted.last().copied().unwrap_or(f64::NAN),
         }
     }
 }
@@ -74,6 +106,8 @@ pub struct Baselines {
 /// Errors against the noise-free truth (synthetic data).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TruthError {
+    /// The model's errors against the truth: mean, spread, quantiles, worst.
+    pub model: ErrorStats,
     /// The model's mean error against the truth.
     pub mean_error: f64,
     /// Its standard deviation.
@@ -112,6 +146,12 @@ pub struct CvReport {
     pub mean_error: f64,
     /// Its standard deviation.
     pub std_error: f64,
+    /// The model's per-demo errors: mean, spread, median, 90th percentile,
+    /// worst.
+    pub model: ErrorStats,
+    /// What generated as "the model" in each fold: folds by method
+    /// (`dcs`, `mean_fit`, `nearest`).
+    pub methods: std::collections::BTreeMap<String, usize>,
     /// `deg` for chains, the data's unit for points.
     pub unit: String,
     /// DCS units over the folds' models.
@@ -290,8 +330,6 @@ pub fn grasp_errors(
     Some((d2 / n, a2 / n))
 }
 
-const METHODS: [Method; 3] = [Method::Dcs, Method::MeanFit, Method::Nearest];
-
 fn chain_refs(model: &HumanModel, d: &[ChainDemo]) -> Result<Vec<DemoRef<'static>>, ModelError> {
     let names: Vec<&str> = model.joints.iter().map(String::as_str).collect();
     d.iter()
@@ -299,7 +337,10 @@ fn chain_refs(model: &HumanModel, d: &[ChainDemo]) -> Result<Vec<DemoRef<'static
         .collect()
 }
 
-fn refs<'a>(model: &HumanModel, set: &'a DemoSet) -> Result<Vec<DemoRef<'a>>, ModelError> {
+pub(super) fn refs<'a>(
+    model: &HumanModel,
+    set: &'a DemoSet,
+) -> Result<Vec<DemoRef<'a>>, ModelError> {
     match (set, model.kind) {
         (DemoSet::Points(d), DemoKind::Points) => Ok(d.iter().map(DemoRef::Points).collect()),
         (DemoSet::Chains(d), DemoKind::Chain) => chain_refs(model, d),
@@ -424,7 +465,10 @@ pub fn evaluate_errors(
                 out.grasp_noise.push(e);
             }
         }
-        for (k, m) in METHODS.iter().enumerate() {
+        for (k, m) in [model.method(), Method::MeanFit, Method::Nearest]
+            .iter()
+            .enumerate()
+        {
             let b = model.coefficients(*m, &inputs)?;
             let g = model.place(&b, &req.start, &req.end, None)?;
             out.data[k].push(trajectory_error(model, &g, d)?);
@@ -450,19 +494,35 @@ pub fn evaluate_errors(
     Ok(out)
 }
 
+/// What each fold's model was: DCS units, PCA components, what generated.
+struct FoldModels<'a> {
+    neurons: &'a [usize],
+    components: &'a [usize],
+    methods: &'a [Method],
+}
+
 fn report(
     errors: &Errors,
     unit: String,
-    neurons: &[usize],
+    folds_of: FoldModels<'_>,
     components: usize,
-    fold_components: &[usize],
     explained: Vec<f64>,
     meta: (usize, usize, usize, Vec<String>, Option<String>, u64),
 ) -> CvReport {
+    let FoldModels {
+        neurons,
+        components: fold_components,
+        methods,
+    } = folds_of;
+    let mut by_method = std::collections::BTreeMap::new();
+    for m in methods {
+        *by_method.entry(m.name().to_owned()).or_insert(0) += 1;
+    }
     let m = ErrorStats::of(&errors.data[0]);
     let truth_error = (!errors.truth[0].is_empty()).then(|| {
         let t = ErrorStats::of(&errors.truth[0]);
         TruthError {
+            model: t,
             mean_error: t.mean_error,
             std_error: t.std_error,
             baselines: Baselines {
@@ -495,6 +555,8 @@ fn report(
     CvReport {
         mean_error: m.mean_error,
         std_error: m.std_error,
+        model: m,
+        methods: by_method,
         unit,
         neurons: Range::of(neurons),
         components,
@@ -529,9 +591,12 @@ pub fn evaluate(
     Ok(report(
         &e,
         model.unit().to_owned(),
-        &[model.dcs.len()],
+        FoldModels {
+            neurons: &[model.dcs.len()],
+            components: &[q],
+            methods: &[model.method()],
+        },
         q,
-        &[q],
         model.shape.pca.explained.clone(),
         (
             1,
@@ -548,11 +613,15 @@ pub fn evaluate(
     ))
 }
 
-fn subset(set: &DemoSet, idx: &[usize]) -> DemoSet {
-    match set {
-        DemoSet::Points(d) => DemoSet::Points(idx.iter().map(|&i| d[i].clone()).collect()),
-        DemoSet::Chains(d) => DemoSet::Chains(idx.iter().map(|&i| d[i].clone()).collect()),
-    }
+use super::fit::subset;
+
+/// `k` demos of `set` drawn without replacement by `seed`, in file order.
+pub fn draw(set: &DemoSet, k: usize, seed: u64) -> DemoSet {
+    let mut idx: Vec<usize> = (0..set.len()).collect();
+    idx.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_5b5e7));
+    idx.truncate(k);
+    idx.sort_unstable();
+    subset(set, &idx)
 }
 
 /// Progress of a cross-validation: `(done, total)` folds.
@@ -591,7 +660,7 @@ pub fn cross_validate(
     }
     let full = HumanModel::fit_shape_only(demos, opts)?;
     let mut errors = Errors::default();
-    let (mut neurons, mut comps) = (Vec::new(), Vec::new());
+    let (mut neurons, mut comps, mut methods) = (Vec::new(), Vec::new(), Vec::new());
     let mut constraint_names = Vec::new();
     let total = folds * repeats;
     for r in 0..repeats {
@@ -608,6 +677,7 @@ pub fn cross_validate(
             let model = HumanModel::fit(&subset(demos, &train), constraints, opts, seed)?;
             neurons.push(model.dcs.len());
             comps.push(model.shape.pca.len());
+            methods.push(model.method());
             if constraint_names.is_empty() {
                 constraint_names = model
                     .constraint_names()
@@ -626,9 +696,12 @@ pub fn cross_validate(
             DemoKind::Chain => "deg".to_owned(),
             DemoKind::Points => opts.unit.clone(),
         },
-        &neurons,
+        FoldModels {
+            neurons: &neurons,
+            components: &comps,
+            methods: &methods,
+        },
         full.1.len(),
-        &comps,
         full.1.explained.clone(),
         (
             folds,

@@ -97,7 +97,7 @@ pub(super) fn choose_dcs(
             c.apply(&opts.dcs),
             vec![CandidateScore {
                 candidate: c,
-                inner_rms: f64::NAN,
+                inner_rms: None,
             }],
         ));
     }
@@ -120,11 +120,11 @@ pub(super) fn choose_dcs(
         }
         scores.push(CandidateScore {
             candidate: *c,
-            inner_rms: (sse / n as f64).sqrt(),
+            inner_rms: Some((sse / n as f64).sqrt()),
         });
     }
     let best = scores.iter().enumerate().fold(0, |b, (i, s)| {
-        if s.inner_rms < scores[b].inner_rms {
+        if s.inner_rms.unwrap_or(f64::INFINITY) < scores[b].inner_rms.unwrap_or(f64::INFINITY) {
             i
         } else {
             b
@@ -134,116 +134,203 @@ pub(super) fn choose_dcs(
     Ok((scores[0].candidate.apply(&opts.dcs), scores))
 }
 
+/// The paper's DCS candidates of `grid`: constant outputs over the winner and
+/// its neighbours (eq. 5); the default grid's when `grid` has none.
+pub(super) fn paper_candidates(grid: &[Candidate]) -> Vec<Candidate> {
+    let paper = |c: &&Candidate| {
+        c.output == OutputMode::Constant && c.support == Support::WinnerAndNeighbours
+    };
+    let mine: Vec<Candidate> = grid.iter().filter(paper).copied().collect();
+    if mine.is_empty() {
+        Candidate::default_grid()
+            .iter()
+            .filter(paper)
+            .copied()
+            .collect()
+    } else {
+        mine
+    }
+}
+
+/// The demos of `set` at `idx`, in that order.
+pub(super) fn subset(set: &DemoSet, idx: &[usize]) -> DemoSet {
+    match set {
+        DemoSet::Points(d) => DemoSet::Points(idx.iter().map(|&i| d[i].clone()).collect()),
+        DemoSet::Chains(d) => DemoSet::Chains(idx.iter().map(|&i| d[i].clone()).collect()),
+    }
+}
+
+/// A fit up to the DCS: the shape model and the constraint vectors.
+pub(super) struct Prepared {
+    pub(super) shape: ShapeFit,
+    pub(super) names: Vec<String>,
+    pub(super) inputs: Vec<Vec<f64>>,
+    pub(super) outputs: Vec<Vec<f64>>,
+}
+
+/// Checks the options and the number of demos, fits the shape model and builds
+/// the constraint vectors.
+pub(super) fn prepare(
+    demos: &DemoSet,
+    constraints: Option<&ConstraintTable>,
+    opts: &FitOptions,
+) -> Result<Prepared, ModelError> {
+    if demos.len() < 3 {
+        return Err(ModelError::TooFew {
+            got: demos.len(),
+            need: 3,
+        });
+    }
+    if !(2..=1000).contains(&opts.inner_folds) {
+        return Err(ModelError::BadOption {
+            field: "inner_folds",
+            value: opts.inner_folds.to_string(),
+            allowed: "2..=1000",
+        });
+    }
+    let shape = fit_shape(demos, opts)?;
+    let use_ends = match opts.endpoints {
+        Endpoints::Auto => constraints.is_none(),
+        Endpoints::Always => true,
+        Endpoints::Never => false,
+    };
+    let mut names: Vec<String> = Vec::new();
+    let ids: Vec<&str> = demos.ids();
+    let table_rows = match constraints {
+        Some(t) => {
+            names.extend(t.names.iter().cloned());
+            t.for_demos(&ids)?
+        }
+        None => vec![Vec::new(); ids.len()],
+    };
+    let mut inputs: Vec<Vec<f64>> = table_rows;
+    if use_ends {
+        for (n, k) in endpoint_names(shape.dim).into_iter().zip(0..) {
+            if names.contains(&n) {
+                continue;
+            }
+            names.push(n);
+            for (row, e) in inputs.iter_mut().zip(&shape.ends) {
+                row.push(e[k]);
+            }
+        }
+    }
+    if names.is_empty() {
+        return Err(ModelError::NoConstraints);
+    }
+    let outputs = shape
+        .training
+        .iter()
+        .map(|t| t.coefficients.clone())
+        .collect();
+    Ok(Prepared {
+        shape,
+        names,
+        inputs,
+        outputs,
+    })
+}
+
+impl Prepared {
+    /// The model with a DCS of `config` fitted to the first `components`
+    /// coefficients (no guard).
+    pub(super) fn assemble(
+        &self,
+        config: &DcsConfig,
+        smoothing: Vec<CandidateScore>,
+        components: usize,
+        opts: &FitOptions,
+        seed: u64,
+    ) -> Result<HumanModel, ModelError> {
+        let q = components.min(self.shape.shape.pca.len());
+        let outputs: Vec<&[f64]> = self.outputs.iter().map(|b| &b[..q]).collect();
+        let net = dcs::fit(&self.inputs, &outputs, config, seed)?;
+        let ranges = self
+            .names
+            .iter()
+            .enumerate()
+            .map(|(c, n)| ConstraintRange {
+                name: n.clone(),
+                min: self
+                    .inputs
+                    .iter()
+                    .map(|r| r[c])
+                    .fold(f64::INFINITY, f64::min),
+                max: self
+                    .inputs
+                    .iter()
+                    .map(|r| r[c])
+                    .fold(f64::NEG_INFINITY, f64::max),
+            })
+            .collect();
+        let s = &self.shape;
+        let training = s
+            .training
+            .iter()
+            .zip(&self.inputs)
+            .map(|(t, x)| TrainingRecord {
+                id: t.id.clone(),
+                constraints: x.clone(),
+                coefficients: t.coefficients.clone(),
+            })
+            .collect();
+        Ok(HumanModel {
+            format_version: MODEL_FORMAT_VERSION,
+            kind: s.kind,
+            joints: s.joints.clone(),
+            dim: s.dim,
+            shape: s.shape.clone(),
+            constraints: ranges,
+            input_scaling: net.scaling().clone(),
+            dcs: net,
+            smoothing,
+            training,
+            duration_s: s.durations.iter().sum::<f64>() / s.durations.len() as f64,
+            synthetic: opts.synthetic.clone(),
+            seed,
+            options: opts.clone(),
+            base: s.base,
+            guard: None,
+        })
+    }
+}
+
 impl HumanModel {
     /// Fits the model: the shape model on `demos`, the constraint vectors from
-    /// `constraints` (and the endpoints, see [`Endpoints`]), the DCS settings by
-    /// the training-only search, the DCS on all of `demos`. Deterministic for a
-    /// given `seed`.
+    /// `constraints` (and the endpoints, see [`Endpoints`]), then by
+    /// [`FitOptions::selection`] the DCS settings (and, guarded, what
+    /// generates) on the training demos alone, the DCS on all of `demos`.
+    /// Deterministic for a given `seed`.
     pub fn fit(
         demos: &DemoSet,
         constraints: Option<&ConstraintTable>,
         opts: &FitOptions,
         seed: u64,
     ) -> Result<Self, ModelError> {
-        if demos.len() < 3 {
-            return Err(ModelError::TooFew {
-                got: demos.len(),
-                need: 3,
-            });
-        }
-        if !(2..=1000).contains(&opts.inner_folds) {
-            return Err(ModelError::BadOption {
-                field: "inner_folds",
-                value: opts.inner_folds.to_string(),
-                allowed: "2..=1000",
-            });
-        }
-        let ShapeFit {
-            kind,
-            joints,
-            dim,
-            shape,
-            training,
-            ends,
-            durations,
-            base,
-        } = fit_shape(demos, opts)?;
-        let use_ends = match opts.endpoints {
-            Endpoints::Auto => constraints.is_none(),
-            Endpoints::Always => true,
-            Endpoints::Never => false,
-        };
-        let mut names: Vec<String> = Vec::new();
-        let ids: Vec<&str> = demos.ids();
-        let table_rows = match constraints {
-            Some(t) => {
-                names.extend(t.names.iter().cloned());
-                t.for_demos(&ids)?
-            }
-            None => vec![Vec::new(); ids.len()],
-        };
-        let mut inputs: Vec<Vec<f64>> = table_rows;
-        if use_ends {
-            for (n, k) in endpoint_names(dim).into_iter().zip(0..) {
-                if names.contains(&n) {
-                    continue;
+        let prepared = prepare(demos, constraints, opts)?;
+        let q = prepared.shape.shape.pca.len();
+        let model = match opts.selection {
+            Selection::Paper | Selection::Search => {
+                let mut o = opts.clone();
+                if opts.selection == Selection::Paper {
+                    o.candidates = paper_candidates(&opts.candidates);
                 }
-                names.push(n);
-                for (row, e) in inputs.iter_mut().zip(&ends) {
-                    row.push(e[k]);
-                }
+                let (config, smoothing) =
+                    choose_dcs(&prepared.inputs, &prepared.outputs, &o, seed)?;
+                prepared.assemble(&config, smoothing, q, opts, seed)?
             }
-        }
-        if names.is_empty() {
-            return Err(ModelError::NoConstraints);
-        }
-        let outputs: Vec<Vec<f64>> = training.iter().map(|t| t.coefficients.clone()).collect();
-        let ranges = names
-            .iter()
-            .enumerate()
-            .map(|(c, n)| ConstraintRange {
-                name: n.clone(),
-                min: inputs.iter().map(|r| r[c]).fold(f64::INFINITY, f64::min),
-                max: inputs
-                    .iter()
-                    .map(|r| r[c])
-                    .fold(f64::NEG_INFINITY, f64::max),
-            })
-            .collect();
-        let (config, smoothing) = choose_dcs(&inputs, &outputs, opts, seed)?;
-        let net = dcs::fit(&inputs, &outputs, &config, seed)?;
+            Selection::Guarded => {
+                super::select::fit_guarded(demos, constraints, &prepared, opts, seed)?
+            }
+        };
         tracing::info!(
-            units = net.len(),
-            components = shape.pca.len(),
-            constraints = names.len(),
+            units = model.dcs.len(),
+            components = q,
+            constraints = model.constraints.len(),
+            method = ?model.method(),
             "fitted the human model"
         );
-        let training = training
-            .into_iter()
-            .zip(inputs)
-            .map(|(t, x)| TrainingRecord {
-                id: t.id,
-                constraints: x,
-                coefficients: t.coefficients,
-            })
-            .collect();
-        Ok(Self {
-            format_version: MODEL_FORMAT_VERSION,
-            kind,
-            joints,
-            dim,
-            shape,
-            constraints: ranges,
-            input_scaling: net.scaling().clone(),
-            dcs: net,
-            smoothing,
-            training,
-            duration_s: durations.iter().sum::<f64>() / durations.len() as f64,
-            synthetic: opts.synthetic.clone(),
-            seed,
-            options: opts.clone(),
-            base,
-        })
+        Ok(model)
     }
 
     /// The kind and the PCA of a shape model fitted to all of `demos` (what
@@ -259,14 +346,14 @@ impl HumanModel {
 
 /// The shape side of a fit.
 pub(super) struct ShapeFit {
-    kind: DemoKind,
-    joints: Vec<String>,
-    dim: usize,
-    shape: ShapeModel,
-    training: Vec<crate::human::TrainingShape>,
-    ends: Vec<Vec<f64>>,
-    durations: Vec<f64>,
-    base: Option<[f64; 3]>,
+    pub(super) kind: DemoKind,
+    pub(super) joints: Vec<String>,
+    pub(super) dim: usize,
+    pub(super) shape: ShapeModel,
+    pub(super) training: Vec<crate::human::TrainingShape>,
+    pub(super) ends: Vec<Vec<f64>>,
+    pub(super) durations: Vec<f64>,
+    pub(super) base: Option<[f64; 3]>,
 }
 
 pub(super) fn fit_shape(demos: &DemoSet, opts: &FitOptions) -> Result<ShapeFit, ModelError> {

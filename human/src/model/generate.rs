@@ -154,9 +154,15 @@ impl HumanModel {
         Ok((out, warnings))
     }
 
-    /// Generates a movement for `req` by the DCS (the model).
+    /// What generates by default: the choice of [`Selection::Guarded`], else
+    /// the DCS.
+    pub fn method(&self) -> Method {
+        self.guard.as_ref().map_or(Method::Dcs, |g| g.method)
+    }
+
+    /// Generates a movement for `req` by the model ([`HumanModel::method`]).
     pub fn generate(&self, req: &GenerateRequest) -> Result<Generated, ModelError> {
-        self.generate_with(Method::Dcs, req)
+        self.generate_with(self.method(), req)
     }
 
     /// Baseline: the PCA mean shape placed on the request's start and end.
@@ -170,29 +176,88 @@ impl HumanModel {
         self.generate_with(Method::Nearest, req)
     }
 
-    /// The coefficients `b` for constraint vector `x` by `method`.
+    /// The training demo nearest to constraint vector `x` in the normalised
+    /// constraint space, its index and distance.
+    pub fn nearest_training(&self, x: &[f64]) -> Result<(usize, f64), ModelError> {
+        let xn = self.input_scaling.normalise(x);
+        self.training
+            .iter()
+            .map(|t| sq_err(&self.input_scaling.normalise(&t.constraints), &xn))
+            .enumerate()
+            .fold(None, |b: Option<(usize, f64)>, (i, d)| match b {
+                Some((_, bd)) if !(d < bd) => b,
+                _ => Some((i, d)),
+            })
+            .map(|(i, d)| (i, d.sqrt()))
+            .ok_or_else(|| ModelError::BadModel {
+                problem: "no training records for the nearest baseline".into(),
+            })
+    }
+
+    /// How far a guarded DCS is blended into the nearest demo's shape at
+    /// distance `distance` from it: 0 within [`Guard::spacing`], rising
+    /// smoothly to 1 at twice it.
+    pub fn blend_at(&self, distance: f64) -> f64 {
+        let Some(g) = &self.guard else {
+            return 0.0;
+        };
+        if !(g.spacing > 0.0) {
+            return if distance > 0.0 { 1.0 } else { 0.0 };
+        }
+        let u = ((distance - g.spacing) / g.spacing).clamp(0.0, 1.0);
+        u * u * (3.0 - 2.0 * u)
+    }
+
+    /// The coefficients `b` for constraint vector `x` by `method`. The DCS's
+    /// are padded with zeros to every PCA component and, for a guarded model,
+    /// bounded (see [`Selection::Guarded`]).
     pub fn coefficients(&self, method: Method, x: &[f64]) -> Result<Vec<f64>, ModelError> {
+        Ok(self.coefficients_blended(method, x)?.0)
+    }
+
+    /// [`HumanModel::coefficients`] and the blend used.
+    fn coefficients_blended(
+        &self,
+        method: Method,
+        x: &[f64],
+    ) -> Result<(Vec<f64>, f64), ModelError> {
+        let q = self.shape.pca.len();
         Ok(match method {
-            Method::Dcs => self.dcs.predict(x)?,
-            Method::MeanFit => vec![0.0; self.shape.pca.len()],
+            Method::Dcs => {
+                let mut b = self.dcs.predict(x)?;
+                b.resize(q, 0.0);
+                let Some(g) = &self.guard else {
+                    return Ok((b, 0.0));
+                };
+                for ((v, lo), hi) in b.iter_mut().zip(&g.lower).zip(&g.upper) {
+                    *v = v.clamp(*lo, *hi);
+                }
+                let (i, d) = self.nearest_training(x)?;
+                let w = self.blend_at(d);
+                if w > 0.0 {
+                    let near = &self.training[i].coefficients;
+                    for (v, n) in b.iter_mut().zip(near) {
+                        *v = (1.0 - w) * *v + w * n;
+                    }
+                }
+                (b, w)
+            }
+            Method::MeanFit => (vec![0.0; q], 0.0),
             Method::Nearest => {
-                let xn = self.input_scaling.normalise(x);
-                let best = self
-                    .training
-                    .iter()
-                    .map(|t| sq_err(&self.input_scaling.normalise(&t.constraints), &xn))
-                    .enumerate()
-                    .fold(
-                        (0, f64::INFINITY),
-                        |b, (i, d)| if d < b.1 { (i, d) } else { b },
-                    )
-                    .0;
-                self.training
-                    .get(best)
-                    .map(|t| t.coefficients.clone())
-                    .ok_or_else(|| ModelError::BadModel {
-                        problem: "no training records for the nearest baseline".into(),
-                    })?
+                let (i, _) = self.nearest_training(x)?;
+                (self.training[i].coefficients.clone(), 0.0)
+            }
+            Method::ShrunkNearest => {
+                let w = self.guard.as_ref().map_or(1.0, |g| g.shrink);
+                let (i, _) = self.nearest_training(x)?;
+                (
+                    self.training[i]
+                        .coefficients
+                        .iter()
+                        .map(|b| w * b)
+                        .collect(),
+                    0.0,
+                )
             }
         })
     }
@@ -205,13 +270,20 @@ impl HumanModel {
         req: &GenerateRequest,
     ) -> Result<Generated, ModelError> {
         let (inputs, warnings) = self.inputs(req)?;
-        let b = self.coefficients(method, &inputs)?;
+        let (b, blend) = self.coefficients_blended(method, &inputs)?;
+        let (i, distance) = self.nearest_training(&inputs)?;
         let demo = self.place(&b, &req.start, &req.end, req.samples)?;
         Ok(Generated {
             demo,
             warnings,
             inputs,
             coefficients: b,
+            method,
+            nearest: NearestTraining {
+                demo: self.training[i].id.clone(),
+                distance,
+            },
+            blend,
         })
     }
 
@@ -244,6 +316,12 @@ impl HumanModel {
             Shape::Directions(d) => {
                 let mut frames = if self.is_effector_request(start, end) {
                     self.place_effector(&d, &start[0], &end[0])?
+                } else if let Some(g) = &self.guard {
+                    let align = crate::human::AlignOptions {
+                        max_scale: Some(g.max_scale.max(1.0)),
+                        ..self.shape.align
+                    };
+                    self.shape.place_chain_with(&d, start, end, &align)?
                 } else {
                     self.shape.place_chain(&d, start, end)?
                 };

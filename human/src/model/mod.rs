@@ -60,6 +60,7 @@
 pub mod eval;
 mod fit;
 mod generate;
+mod select;
 
 #[cfg(test)]
 mod tests;
@@ -253,6 +254,60 @@ impl Candidate {
     }
 }
 
+/// How [`HumanModel::fit`] decides what generates (compared side by side in
+/// EVALUATION.md, "Selection modes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// The paper as written (§2.3-2.4): PCA components by explained variance,
+    /// the DCS of eq. 5 (constant outputs over the winner and its neighbours;
+    /// the candidates of [`FitOptions::candidates`] of that kind, only their
+    /// stopping error chosen by the inner folds on `b`), generation by the DCS
+    /// wherever it is asked, inside the training constraints or not.
+    Paper,
+    /// Every candidate of [`FitOptions::candidates`] scored by the inner folds
+    /// on `b` (RMS of the held-out coefficients), q by explained variance,
+    /// generation by the DCS, unbounded: the model before guarded selection.
+    Search,
+    /// The default. Inner folds (leave-one-out with up to [`LOO_MAX_DEMOS`]
+    /// demos) score, by the error of the generated movement against the
+    /// held-out one (the measure of `cv`), the two baselines, the nearest demo
+    /// shrunk towards the mean ([`SHRINK_WEIGHTS`]) and every DCS candidate at
+    /// several explained-variance levels ([`GUARD_LEVELS`] up to the
+    /// option's). The better baseline generates unless another variant beats
+    /// its mean by more than one standard error of the paired difference with
+    /// a worst held-out error no worse than its; then the lowest mean of those
+    /// does. The DCS's output is bounded ([`Guard`]): its
+    /// coefficients are clamped to the training range grown by
+    /// [`GUARD_MARGIN`], and for constraints farther from every training demo
+    /// than the training demos are from each other it is blended towards the
+    /// nearest training demo's shape, reaching it at twice that distance.
+    #[default]
+    Guarded,
+}
+
+/// Up to this many demos, [`Selection::Guarded`] scores by leave-one-out;
+/// above it by [`FitOptions::inner_folds`] folds.
+pub const LOO_MAX_DEMOS: usize = 20;
+
+/// The explained-variance levels [`Selection::Guarded`] tries below the
+/// option's own ([`ShapeOptions::components`]).
+pub const GUARD_LEVELS: [f64; 3] = [0.5, 0.8, 0.9];
+
+/// A guarded chain model places a shape on full start and end poses with its
+/// turning scaled by at most this factor times the largest scale the
+/// alignment gave a training demo (or the inverse): the paper's placement
+/// (§2.4) stretches a shape that turns little onto a start and end far apart
+/// without limit, until its links wrap round.
+pub const PLACEMENT_SCALE_MARGIN: f64 = 1.5;
+
+/// The weights of the shrunk nearest demo [`Selection::Guarded`] tries.
+pub const SHRINK_WEIGHTS: [f64; 3] = [0.25, 0.5, 0.75];
+
+/// How far beyond the training coefficients' range (as a fraction of it, per
+/// component) a guarded DCS may go.
+pub const GUARD_MARGIN: f64 = 0.25;
+
 /// Settings of [`HumanModel::fit`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -277,6 +332,8 @@ pub struct FitOptions {
     pub synthetic: Option<String>,
     /// The unit of positions (e.g. `m`, `px`); reported for point errors.
     pub unit: String,
+    /// How the fit decides what generates.
+    pub selection: Selection,
 }
 
 impl Default for FitOptions {
@@ -290,6 +347,7 @@ impl Default for FitOptions {
             inner_folds: 5,
             synthetic: None,
             unit: "units".to_owned(),
+            selection: Selection::default(),
         }
     }
 }
@@ -325,7 +383,81 @@ pub struct CandidateScore {
     /// The candidate.
     pub candidate: Candidate,
     /// RMS error of held-out `b` in the inner folds.
-    pub inner_rms: f64,
+    /// `None` when nothing was scored (one candidate, too few demos, or the
+    /// guarded selection, whose scores are in [`Guard::scores`]); models
+    /// written before it was optional hold NaN there, which reads as `None`.
+    pub inner_rms: Option<f64>,
+}
+
+/// One variant [`Selection::Guarded`] scored, and its held-out errors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariantScore {
+    /// The DCS or a baseline.
+    pub method: Method,
+    /// The explained-variance level (DCS variants; `None`: the option's
+    /// components rule was not a level, or a baseline).
+    pub explained: Option<f64>,
+    /// The DCS settings (DCS variants).
+    pub candidate: Option<Candidate>,
+    /// The weight of a shrunk nearest demo.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shrink: Option<f64>,
+    /// The standard error of the mean paired difference of its held-out
+    /// errors from the better baseline's.
+    #[serde(default)]
+    pub paired_se: f64,
+    /// Mean error of the held-out demos (the unit of [`HumanModel::unit`]).
+    pub mean_error: f64,
+    /// The worst held-out demo's error.
+    pub max_error: f64,
+}
+
+/// What [`Selection::Guarded`] chose, and the bounds of the DCS.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Guard {
+    /// What generates.
+    pub method: Method,
+    /// The PCA components the DCS predicts (the first ones; the rest are 0).
+    pub components: usize,
+    /// The explained-variance level of the chosen DCS variant, if it was one.
+    pub explained: Option<f64>,
+    /// The weight `w` of [`Method::ShrunkNearest`], in [0, 1].
+    #[serde(default)]
+    pub shrink: f64,
+    /// The largest distance of a training demo to its nearest other one, in
+    /// the normalised constraint space: the DCS is used as is within it of a
+    /// training demo and blended into the nearest demo's shape beyond.
+    pub spacing: f64,
+    /// Lower bound of each coefficient of the DCS's output.
+    pub lower: Vec<f64>,
+    /// Upper bound of each coefficient.
+    pub upper: Vec<f64>,
+    /// The largest scale (or inverse) a placement on full chain poses may
+    /// use: [`PLACEMENT_SCALE_MARGIN`] times the training demos' largest.
+    #[serde(default = "unbounded")]
+    pub max_scale: f64,
+    /// Held-out folds of the scoring (the number of demos: leave-one-out).
+    pub folds: usize,
+    /// Every variant scored; the chosen one first.
+    pub scores: Vec<VariantScore>,
+    /// Why, in one sentence (printed by `fit`).
+    pub reason: String,
+}
+
+fn unbounded() -> f64 {
+    f64::MAX
+}
+
+/// The training demo nearest to a request's constraints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NearestTraining {
+    /// Its id.
+    pub demo: String,
+    /// The distance in the normalised constraint space (every constraint
+    /// scaled so that its training values span [0, 1]).
+    pub distance: f64,
 }
 
 /// The trained human movement model.
@@ -367,6 +499,11 @@ pub struct HumanModel {
     /// generates from full poses only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<[f64; 3]>,
+    /// What [`Selection::Guarded`] chose, and the DCS's bounds; `None` for the
+    /// other selections and for models written before it existed (they
+    /// generate by the unbounded DCS).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guard: Option<Guard>,
 }
 
 /// What to generate.
@@ -404,6 +541,13 @@ pub struct Generated {
     pub inputs: Vec<f64>,
     /// The PCA coefficients used.
     pub coefficients: Vec<f64>,
+    /// What generated it.
+    pub method: Method,
+    /// The training demo nearest to the request's constraints.
+    pub nearest: NearestTraining,
+    /// How far a guarded DCS was blended into the nearest demo's shape, in
+    /// [0, 1] (0: the DCS as is).
+    pub blend: f64,
 }
 
 /// How `b` is obtained.
@@ -416,6 +560,22 @@ pub enum Method {
     MeanFit,
     /// The nearest training demo's `b`.
     Nearest,
+    /// The nearest training demo's `b` shrunk towards the mean shape:
+    /// `w·b`, `w` = [`Guard::shrink`] (guarded models only).
+    ShrunkNearest,
+}
+
+impl Method {
+    /// Its name in reports and on the command line's `--method`: `dcs`,
+    /// `mean_fit`, `nearest`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Dcs => "dcs",
+            Self::MeanFit => "mean_fit",
+            Self::Nearest => "nearest",
+            Self::ShrunkNearest => "shrunk_nearest",
+        }
+    }
 }
 
 /// Which coordinate of start (`false`) or end (`true`) an endpoint-bound name is.
@@ -472,12 +632,26 @@ impl HumanModel {
                 self.constraints.len()
             ));
         }
-        if self.dcs.output_dim() != self.shape.pca.len() {
+        let predicted = self
+            .guard
+            .as_ref()
+            .map_or(self.shape.pca.len(), |g| g.components);
+        if self.dcs.output_dim() != predicted || predicted > self.shape.pca.len() {
             return bad(format!(
-                "DCS gives {} outputs for {} PCA components",
+                "DCS gives {} outputs for {predicted} of {} PCA components",
                 self.dcs.output_dim(),
                 self.shape.pca.len()
             ));
+        }
+        if let Some(g) = &self.guard {
+            let q = self.shape.pca.len();
+            if g.lower.len() != q
+                || g.upper.len() != q
+                || g.lower.iter().zip(&g.upper).any(|(l, u)| !(l <= u))
+                || !(g.spacing >= 0.0 && g.spacing.is_finite())
+            {
+                return bad("the guard's bounds do not fit the PCA components".into());
+            }
         }
         match (&self.kind, &self.shape.kind) {
             (DemoKind::Chain, ShapeKind::Chain { links })

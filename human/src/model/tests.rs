@@ -22,6 +22,9 @@ fn small_opts() -> FitOptions {
         },
         inner_folds: 3,
         candidates: Candidate::default_grid().into_iter().step_by(3).collect(),
+        // The pipeline of the paper's DCS; the guarded selection has its own
+        // tests below.
+        selection: Selection::Search,
         ..FitOptions::default()
     }
 }
@@ -134,6 +137,7 @@ fn own_coefficients_reconstruct_a_training_demo() {
             ..ShapeOptions::default()
         },
         candidates: Vec::new(),
+        selection: Selection::Search,
         ..FitOptions::default()
     };
     let m = HumanModel::fit(&set, None, &opts, 1).unwrap();
@@ -360,7 +364,7 @@ fn timing() {
         m.shape.pca.len()
     );
     for c in &m.smoothing {
-        println!("{:?} {}", c.candidate, c.inner_rms);
+        println!("{:?} {:?}", c.candidate, c.inner_rms);
     }
 }
 
@@ -452,4 +456,199 @@ fn free_chain_model_generates_from_end_effector_points() {
         e.contains("refit") && e.contains("shoulder;elbow;wrist"),
         "{e}"
     );
+}
+
+/// Six SYNTHETIC strokes of one shape, as point demos.
+fn stroke_set(stroke: crate::synth::strokes::Stroke, seed: u64) -> DemoSet {
+    let s = crate::synth::strokes::strokes(&crate::synth::strokes::StrokeOptions {
+        stroke,
+        count: 6,
+        seed,
+        noise: 0.005,
+    })
+    .unwrap();
+    DemoSet::Points(s.demos)
+}
+
+#[test]
+fn guarded_fit_scores_every_variant_by_leave_one_out_and_says_why() {
+    let set = stroke_set(crate::synth::strokes::Stroke::Wave, 3);
+    let opts = FitOptions {
+        shape: ShapeOptions {
+            samples: 30,
+            ..ShapeOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    assert_eq!(opts.selection, Selection::Guarded);
+    let m = HumanModel::fit(&set, None, &opts, 1).unwrap();
+    let g = m.guard.as_ref().expect("a guarded model has a guard");
+    assert_eq!(g.folds, 6, "six demos: leave-one-out");
+    // Two baselines, three shrink weights, every candidate at every level.
+    let levels = GUARD_LEVELS.iter().filter(|l| **l < 0.95).count() + 1;
+    assert_eq!(g.scores.len(), 5 + levels * opts.candidates.len());
+    assert_eq!(g.scores[0].method, m.method());
+    assert!(
+        g.reason.contains("leave-one-out over the 6 demonstrations"),
+        "{}",
+        g.reason
+    );
+    assert!(g.reason.contains("nested leave-one-out"), "{}", g.reason);
+    // Every score is a real held-out error.
+    assert!(
+        g.scores
+            .iter()
+            .all(|s| s.mean_error.is_finite() && s.max_error >= s.mean_error)
+    );
+    // The chosen variant is no worse than the better baseline on the mean.
+    let base = |m: Method| g.scores.iter().find(|s| s.method == m).unwrap().mean_error;
+    let better = base(Method::MeanFit).min(base(Method::Nearest));
+    assert!(g.scores[0].mean_error <= better + 1e-12, "{g:?}");
+    // Deterministic (compared as text: unscored candidates hold NaN), and the
+    // guard survives the file.
+    assert_eq!(
+        m.to_json().unwrap(),
+        HumanModel::fit(&set, None, &opts, 1)
+            .unwrap()
+            .to_json()
+            .unwrap()
+    );
+    let back = HumanModel::from_json(&m.to_json().unwrap()).unwrap();
+    assert_eq!(back.guard.as_ref().map(|g| g.method), Some(m.method()));
+}
+
+#[test]
+fn guarded_dcs_degrades_to_the_nearest_shape_far_outside_the_training_constraints() {
+    let set = stroke_set(crate::synth::strokes::Stroke::C, 5);
+    let DemoSet::Points(demos) = &set else {
+        unreachable!()
+    };
+    // Local linear maps extrapolate without limit: the unguarded DCS's
+    // coefficients grow with the distance of the request.
+    let linear = vec![Candidate {
+        output: OutputMode::LocalLinear,
+        width_factor: 1.5,
+        support: Support::Nearest { k: 8 },
+        max_units: 40,
+        target_error: ErrorTarget::Relative(0.05),
+    }];
+    let opts = |selection| FitOptions {
+        shape: ShapeOptions {
+            samples: 30,
+            ..ShapeOptions::default()
+        },
+        candidates: linear.clone(),
+        selection,
+        ..FitOptions::default()
+    };
+    let free = HumanModel::fit(&set, None, &opts(Selection::Search), 1).unwrap();
+    let guarded = HumanModel::fit(&set, None, &opts(Selection::Guarded), 1).unwrap();
+    let g = guarded.guard.as_ref().unwrap();
+    let d = &demos[2];
+    let far = |k: f64| GenerateRequest {
+        start: vec![d.points[0] + Vector3::new(k, -k, 0.0)],
+        end: vec![d.points[d.len() - 1] + Vector3::new(k, k, 0.0)],
+        ..GenerateRequest::default()
+    };
+    let size = |b: &[f64]| b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let near = free.generate_with(Method::Dcs, &far(0.0)).unwrap();
+    let away = free.generate_with(Method::Dcs, &far(20.0)).unwrap();
+    assert!(
+        size(&away.coefficients) > 5.0 * size(&near.coefficients).max(1e-3),
+        "the unguarded DCS extrapolates: {:?} vs {:?}",
+        away.coefficients,
+        near.coefficients
+    );
+    assert!(away.warnings.iter().any(|w| w.contains("extrapolates")));
+    // Guarded: inside the bounds everywhere, and the nearest demo's shape
+    // itself once twice the training spacing away.
+    for k in [0.0, 0.5, 2.0, 20.0, 1e6] {
+        let r = guarded.generate_with(Method::Dcs, &far(k)).unwrap();
+        for ((b, lo), hi) in r.coefficients.iter().zip(&g.lower).zip(&g.upper) {
+            assert!(
+                lo - 1e-12 <= *b && *b <= hi + 1e-12,
+                "k = {k}: {b} not in [{lo}, {hi}]"
+            );
+        }
+        assert!((0.0..=1.0).contains(&r.blend));
+        if r.nearest.distance >= 2.0 * g.spacing {
+            assert_eq!(r.blend, 1.0);
+            let n = guarded.nearest(&far(k)).unwrap();
+            assert_eq!(r.coefficients, n.coefficients, "k = {k}");
+            assert_eq!(r.nearest.demo, n.nearest.demo);
+        }
+    }
+    let r = guarded.generate_with(Method::Dcs, &far(20.0)).unwrap();
+    assert!(r.nearest.distance > 2.0 * g.spacing && r.blend == 1.0);
+}
+
+#[test]
+fn guarded_fit_keeps_the_dcs_where_it_beats_both_baselines() {
+    // Noise-free free reaches: the shape follows the start and end, which the
+    // DCS learns and neither baseline can.
+    let s = synth_set(MovementClass::Free, 24, 0.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let opts = FitOptions {
+        shape: ShapeOptions {
+            samples: 15,
+            ..ShapeOptions::default()
+        },
+        inner_folds: 3,
+        ..FitOptions::default()
+    };
+    let m = HumanModel::fit(&set, None, &opts, 1).unwrap();
+    let g = m.guard.as_ref().unwrap();
+    assert_eq!(m.method(), Method::Dcs, "{}", g.reason);
+    assert_eq!(g.folds, 3, "24 demos: inner folds, not leave-one-out");
+    assert!(
+        g.reason.contains("the DCS") || g.reason.contains("explained"),
+        "{}",
+        g.reason
+    );
+}
+
+#[test]
+fn a_model_without_a_guard_still_reads_and_generates_by_its_dcs() {
+    let set = stroke_set(crate::synth::strokes::Stroke::S, 2);
+    let opts = FitOptions {
+        shape: ShapeOptions {
+            samples: 20,
+            ..ShapeOptions::default()
+        },
+        selection: Selection::Search,
+        ..FitOptions::default()
+    };
+    let m = HumanModel::fit(&set, None, &opts, 1).unwrap();
+    let text = m.to_json().unwrap();
+    assert!(!text.contains("\"guard\""));
+    let back = HumanModel::from_json(&text).unwrap();
+    assert_eq!(back.method(), Method::Dcs);
+    let DemoSet::Points(d) = &set else {
+        unreachable!()
+    };
+    let req = back.request_for(&DemoRef::Points(&d[1]), None).unwrap();
+    let g = back.generate(&req).unwrap();
+    assert_eq!(g.method, Method::Dcs);
+    assert_eq!(g.blend, 0.0);
+    assert_eq!(
+        g.coefficients,
+        back.coefficients(Method::Dcs, &g.inputs).unwrap()
+    );
+}
+
+#[test]
+fn paper_selection_uses_only_the_dcs_of_eq_5() {
+    let s = synth_set(MovementClass::Obstacle, 12, 1.0);
+    let set = DemoSet::Chains(s.demos.clone());
+    let opts = FitOptions {
+        selection: Selection::Paper,
+        ..small_opts()
+    };
+    let m = HumanModel::fit(&set, Some(&s.constraints), &opts, 1).unwrap();
+    assert!(m.guard.is_none());
+    assert!(!m.smoothing.is_empty());
+    for c in &m.smoothing {
+        assert_eq!(c.candidate.output, OutputMode::Constant);
+        assert_eq!(c.candidate.support, Support::WinnerAndNeighbours);
+    }
 }

@@ -68,6 +68,7 @@
 mod arm;
 mod grasp;
 mod minjerk;
+pub mod strokes;
 pub mod table;
 
 pub use minjerk::{ViaPath, minimum_jerk};
@@ -172,6 +173,14 @@ pub enum SynthError {
     UnknownClass {
         /// The name given.
         name: String,
+    },
+    /// Not a stroke of [`strokes::Stroke`].
+    #[error("unknown stroke `{name}` (expected one of {known})")]
+    UnknownStroke {
+        /// The name given.
+        name: String,
+        /// The strokes.
+        known: String,
     },
     /// No reachable movement was drawn in many attempts (a bug in the models).
     #[error("no reachable {class} movement in {tries} attempts")]
