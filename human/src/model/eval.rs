@@ -169,6 +169,11 @@ pub struct CvReport {
     /// Against the noise-free truth, when given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub truth_error: Option<TruthError>,
+    /// `eval` of a guarded model: the model's held-out error on its own
+    /// training demos (the within-person error, when they are one person's)
+    /// and this evaluation's mean error over it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub within: Option<Within>,
     /// The paper's grasp measures, for the synthetic hand only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspReport>,
@@ -186,6 +191,16 @@ pub struct CvReport {
     pub synthetic: Option<String>,
     /// The seed.
     pub seed: u64,
+}
+
+/// An evaluation against the model's own held-out error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Within {
+    /// The chosen variant's mean held-out error on the training demos
+    /// ([`Guard::scores`](super::Guard::scores)).
+    pub held_out_error: f64,
+    /// This evaluation's mean error over it.
+    pub ratio: f64,
 }
 
 /// Per-demo errors of the model and the baselines (and against the truth).
@@ -429,6 +444,20 @@ pub fn evaluate_errors(
     constraints: Option<&ConstraintTable>,
     truth: Option<&DemoSet>,
 ) -> Result<Errors, ModelError> {
+    // Test demos (and their truth) in the body frame the model was fitted in.
+    let (normalised, normalised_truth);
+    let (demos, truth) = match &model.options.body {
+        Some(body) => {
+            let chain = super::fit::body_chain(&model.options, demos);
+            normalised = body.normalise_set(demos, &chain)?;
+            normalised_truth = match truth {
+                Some(t) => Some(body.normalise_set(t, &chain)?),
+                None => None,
+            };
+            (&normalised, normalised_truth.as_ref())
+        }
+        None => (demos, truth),
+    };
     let tests = refs(model, demos)?;
     let truths = match truth {
         Some(t) => Some(refs(model, t)?),
@@ -567,6 +596,7 @@ fn report(
             nearest: ErrorStats::of(&errors.data[2]),
         },
         truth_error,
+        within: None,
         grasp,
         folds,
         repeats,
@@ -588,7 +618,7 @@ pub fn evaluate(
 ) -> Result<CvReport, ModelError> {
     let e = evaluate_errors(model, demos, constraints, truth)?;
     let q = model.shape.pca.len();
-    Ok(report(
+    let mut r = report(
         &e,
         model.unit().to_owned(),
         FoldModels {
@@ -610,7 +640,17 @@ pub fn evaluate(
             model.synthetic.clone(),
             model.seed,
         ),
-    ))
+    );
+    r.within = model
+        .guard
+        .as_ref()
+        .and_then(|g| g.scores.first())
+        .filter(|s| s.mean_error > 0.0)
+        .map(|s| Within {
+            held_out_error: s.mean_error,
+            ratio: r.mean_error / s.mean_error,
+        });
+    Ok(r)
 }
 
 use super::fit::subset;

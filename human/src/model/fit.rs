@@ -152,6 +152,16 @@ pub(super) fn paper_candidates(grid: &[Candidate]) -> Vec<Candidate> {
     }
 }
 
+/// The joints along which [`body::BodyOptions`] measures a chain's length:
+/// the first branch of the chain spec, or all the demos' joints.
+pub(super) fn body_chain(opts: &FitOptions, set: &DemoSet) -> Vec<String> {
+    match (opts.chain.first(), set) {
+        (Some(b), _) => b.clone(),
+        (None, DemoSet::Chains(d)) => d.first().map(|d| d.joints.clone()).unwrap_or_default(),
+        (None, DemoSet::Points(_)) => Vec::new(),
+    }
+}
+
 /// The demos of `set` at `idx`, in that order.
 pub(super) fn subset(set: &DemoSet, idx: &[usize]) -> DemoSet {
     match set {
@@ -307,6 +317,14 @@ impl HumanModel {
         opts: &FitOptions,
         seed: u64,
     ) -> Result<Self, ModelError> {
+        let normalised;
+        let demos = match &opts.body {
+            Some(body) => {
+                normalised = body.normalise_set(demos, &body_chain(opts, demos))?;
+                &normalised
+            }
+            None => demos,
+        };
         let prepared = prepare(demos, constraints, opts)?;
         let q = prepared.shape.shape.pca.len();
         let model = match opts.selection {

@@ -57,6 +57,7 @@
 // `!(a <= b)` is used on purpose: it is true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod body;
 pub mod eval;
 mod fit;
 mod generate;
@@ -334,6 +335,10 @@ pub struct FitOptions {
     pub unit: String,
     /// How the fit decides what generates.
     pub selection: Selection,
+    /// Chains: normalise every demo into its person's body frame first
+    /// ([`body`]); `None`: the recording's coordinates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<body::BodyOptions>,
 }
 
 impl Default for FitOptions {
@@ -348,6 +353,7 @@ impl Default for FitOptions {
             synthetic: None,
             unit: "units".to_owned(),
             selection: Selection::default(),
+            body: None,
         }
     }
 }
