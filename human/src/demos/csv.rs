@@ -1,6 +1,7 @@
 //! Readers and writers of the demonstration and constraint CSV files (format in
 //! the [module documentation](super)).
 
+use super::gaps::{self, GapOptions, GapReport, Source};
 use super::{ChainDemo, ConstraintTable, DemoError, DemoSet, Location, PointDemo};
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -14,13 +15,20 @@ const CHAINS_HEADER: &str = "demo,t,joint,x,y,z";
 const CONSTRAINTS_HEADER: &str = "demo,<name>,<name>...";
 
 /// How to read a demonstrations file.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ReadOptions {
     /// Frame rate, frames per second, for demos whose times are `NaN`; `None`
     /// makes such demos an error ([`DemoError::NoFrameRate`]).
     pub fps: Option<f64>,
     /// The names of a points file's coordinate columns.
     pub axes: Axes,
+    /// What a drop-out is and what is done about it ([`super::gaps`]).
+    pub gaps: GapOptions,
+    /// Chains files: read only these joints (the ones the caller uses), in the
+    /// file's order, so that the drop-outs of the others change nothing; a name
+    /// a demo does not have is an error ([`DemoError::NoSelectedJoint`]).
+    /// `None` (or an empty list): every joint. Points files ignore it.
+    pub joints: Option<Vec<String>>,
 }
 
 /// The names of a points file's coordinate columns.
@@ -40,6 +48,15 @@ impl ReadOptions {
         Self {
             fps: Some(fps),
             ..Self::default()
+        }
+    }
+
+    /// These options reading only `joints` of a chains file (see
+    /// [`ReadOptions::joints`]).
+    pub fn with_joints<S: AsRef<str>>(self, joints: &[S]) -> Self {
+        Self {
+            joints: Some(joints.iter().map(|j| j.as_ref().to_owned()).collect()),
+            ..self
         }
     }
 
@@ -217,6 +234,17 @@ fn finite(text: &str, at: impl Fn() -> Location) -> Result<f64, DemoError> {
     }
 }
 
+/// A coordinate: a finite number, or `nan` (any case) for a drop-out
+/// ([`super::gaps`]); infinity is an error.
+fn coordinate(text: &str, at: impl Fn() -> Location) -> Result<f64, DemoError> {
+    let v = number(text, &at)?;
+    if v.is_infinite() {
+        Err(DemoError::NotFinite { at: at(), value: v })
+    } else {
+        Ok(v)
+    }
+}
+
 // ---------------------------------------------------------------- headers
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -362,7 +390,7 @@ fn parse_row(file: &str, line: usize, text: &str, h: &Header) -> Result<Row, Dem
     let mut p = Vector3::zeros();
     for (axis, col) in h.xyz.iter().enumerate() {
         if let Some(k) = *col {
-            p[axis] = finite(&f[k], || loc(k))?;
+            p[axis] = coordinate(&f[k], || loc(k))?;
         }
     }
     Ok(Row {
@@ -517,6 +545,7 @@ fn finish_points(
     file: &str,
     h: &Header,
     d: RawDemo,
+    _: &ReadOptions,
     fps: Option<f64>,
 ) -> Result<PointDemo, DemoError> {
     let t = resolve_times(file, h, &d, fps)?;
@@ -536,6 +565,7 @@ fn finish_chain(
     file: &str,
     h: &Header,
     d: RawDemo,
+    opts: &ReadOptions,
     fps: Option<f64>,
 ) -> Result<ChainDemo, DemoError> {
     let t = resolve_times(file, h, &d, fps)?;
@@ -574,12 +604,32 @@ fn finish_chain(
         }
         frames.push(frame);
     }
-    Ok(ChainDemo {
+    let demo = ChainDemo {
         id: d.id,
         joints,
         t,
         frames,
-    })
+    };
+    match opts.joints.as_deref() {
+        Some(names) if !names.is_empty() => {
+            if let Some(name) = names.iter().find(|n| !demo.joints.contains(n)) {
+                return Err(DemoError::NoSelectedJoint {
+                    at: at(file, d.line, 0, &h.names),
+                    demo: demo.id.clone(),
+                    joint: name.clone(),
+                    known: demo.joints.join(","),
+                });
+            }
+            let keep: Vec<&str> = demo
+                .joints
+                .iter()
+                .filter(|j| names.contains(j))
+                .map(String::as_str)
+                .collect();
+            demo.select(&keep)
+        }
+        _ => Ok(demo),
+    }
 }
 
 /// The header a points (`chains = false`) or chains file must have.
@@ -591,14 +641,17 @@ fn points_header(chains: bool, axes: Axes) -> &'static str {
     }
 }
 
-/// Reads a whole points or chains file.
-fn read_kind<R: BufRead, T>(
+/// Builds a demo of type `T` from its rows.
+type Finish<T> = fn(&str, &Header, RawDemo, &ReadOptions, Option<f64>) -> Result<T, DemoError>;
+
+/// Reads a whole points or chains file, drop-outs mended.
+fn read_kind<R: BufRead, T: gaps::Tracked>(
     input: R,
     file: &str,
     opts: &ReadOptions,
     chains: bool,
-    finish: fn(&str, &Header, RawDemo, Option<f64>) -> Result<T, DemoError>,
-) -> Result<Vec<T>, DemoError> {
+    finish: Finish<T>,
+) -> Result<(Vec<T>, GapReport), DemoError> {
     let fps = opts.checked_fps()?;
     let mut rec = Records::new(input, file);
     let Some((line, text)) = rec.next_line()? else {
@@ -616,48 +669,100 @@ fn read_kind<R: BufRead, T>(
         current: None,
     };
     let mut out = Vec::new();
+    let mut report = GapReport::new(opts.gaps);
+    let mut done = |d: RawDemo, out: &mut Vec<T>| -> Result<(), DemoError> {
+        let lines: Vec<usize> = d.frames.iter().map(|f| f.line).collect();
+        let demo = finish(file, &header, d, opts, fps)?;
+        let source = Source {
+            file,
+            lines: &lines,
+        };
+        out.extend(gaps::mend(demo, Some(source), &opts.gaps, &mut report)?);
+        Ok(())
+    };
     while let Some((line, text)) = rec.next_line()? {
         let row = parse_row(file, line, text, &header)?;
         if let Some(d) = g.push(row)? {
-            out.push(finish(file, &header, d, fps)?);
+            done(d, &mut out)?;
         }
     }
     match g.current.take() {
-        Some(d) => out.push(finish(file, &header, d, fps)?),
+        Some(d) => done(d, &mut out)?,
         None => {
             return Err(DemoError::NoRows {
                 file: file.to_owned(),
             });
         }
     }
-    Ok(out)
+    gaps::check_ids(Some(file), &out, &report)?;
+    Ok((out, report))
+}
+
+/// Logs a report that is not clean: nothing is mended silently.
+fn warn(file: &str, report: &GapReport) {
+    if !report.is_clean() {
+        tracing::warn!("{file}: {report}");
+    }
 }
 
 /// Reads point demos (`demo,t,x,y[,z]`) from `input`; `file` names it in errors.
+/// Drop-outs are mended by the rules of [`super::gaps`] and logged as a warning;
+/// [`read_points_with_report`] returns what was done instead.
 pub fn read_points<R: BufRead>(
     input: R,
     file: &str,
     opts: &ReadOptions,
 ) -> Result<Vec<PointDemo>, DemoError> {
+    let (demos, report) = read_points_with_report(input, file, opts)?;
+    warn(file, &report);
+    Ok(demos)
+}
+
+/// [`read_points`], with what was done about drop-outs.
+pub fn read_points_with_report<R: BufRead>(
+    input: R,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<(Vec<PointDemo>, GapReport), DemoError> {
     read_kind(input, file, opts, false, finish_points)
 }
 
 /// Reads chain demos (`demo,t,joint,x,y,z`) from `input`; `file` names it in
-/// errors.
+/// errors. Only [`ReadOptions::joints`] are read, when given; drop-outs are
+/// mended as by [`read_points`].
 pub fn read_chains<R: BufRead>(
     input: R,
     file: &str,
     opts: &ReadOptions,
 ) -> Result<Vec<ChainDemo>, DemoError> {
+    let (demos, report) = read_chains_with_report(input, file, opts)?;
+    warn(file, &report);
+    Ok(demos)
+}
+
+/// [`read_chains`], with what was done about drop-outs.
+pub fn read_chains_with_report<R: BufRead>(
+    input: R,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<(Vec<ChainDemo>, GapReport), DemoError> {
     read_kind(input, file, opts, true, finish_chain)
 }
 
 /// Reads either kind: a header with a `joint` column makes a chains file.
-pub fn read_demos<R: Read>(
+/// Drop-outs are mended as by [`read_points`].
+pub fn read_demos<R: Read>(input: R, file: &str, opts: &ReadOptions) -> Result<DemoSet, DemoError> {
+    let (demos, report) = read_demos_with_report(input, file, opts)?;
+    warn(file, &report);
+    Ok(demos)
+}
+
+/// [`read_demos`], with what was done about drop-outs.
+pub fn read_demos_with_report<R: Read>(
     mut input: R,
     file: &str,
     opts: &ReadOptions,
-) -> Result<DemoSet, DemoError> {
+) -> Result<(DemoSet, GapReport), DemoError> {
     let mut text = String::new();
     input
         .read_to_string(&mut text)
@@ -671,9 +776,9 @@ pub fn read_demos<R: Read>(
         None => false,
     };
     if chains {
-        read_chains(text.as_bytes(), file, opts).map(DemoSet::Chains)
+        read_chains_with_report(text.as_bytes(), file, opts).map(|(d, r)| (DemoSet::Chains(d), r))
     } else {
-        read_points(text.as_bytes(), file, opts).map(DemoSet::Points)
+        read_points_with_report(text.as_bytes(), file, opts).map(|(d, r)| (DemoSet::Points(d), r))
     }
 }
 
@@ -686,19 +791,43 @@ fn open(path: &Path) -> Result<BufReader<File>, DemoError> {
         })
 }
 
-/// Reads the point demos of file `path`.
+/// Reads the point demos of file `path` (see [`read_points`]).
 pub fn read_points_csv(path: &Path, opts: &ReadOptions) -> Result<Vec<PointDemo>, DemoError> {
     read_points(open(path)?, &path.display().to_string(), opts)
 }
 
-/// Reads the chain demos of file `path`.
+/// [`read_points_csv`], with what was done about drop-outs.
+pub fn read_points_csv_with_report(
+    path: &Path,
+    opts: &ReadOptions,
+) -> Result<(Vec<PointDemo>, GapReport), DemoError> {
+    read_points_with_report(open(path)?, &path.display().to_string(), opts)
+}
+
+/// Reads the chain demos of file `path` (see [`read_chains`]).
 pub fn read_chains_csv(path: &Path, opts: &ReadOptions) -> Result<Vec<ChainDemo>, DemoError> {
     read_chains(open(path)?, &path.display().to_string(), opts)
+}
+
+/// [`read_chains_csv`], with what was done about drop-outs.
+pub fn read_chains_csv_with_report(
+    path: &Path,
+    opts: &ReadOptions,
+) -> Result<(Vec<ChainDemo>, GapReport), DemoError> {
+    read_chains_with_report(open(path)?, &path.display().to_string(), opts)
 }
 
 /// Reads file `path` as points or chains, by its header (see [`read_demos`]).
 pub fn read_demos_csv(path: &Path, opts: &ReadOptions) -> Result<DemoSet, DemoError> {
     read_demos(open(path)?, &path.display().to_string(), opts)
+}
+
+/// [`read_demos_csv`], with what was done about drop-outs.
+pub fn read_demos_csv_with_report(
+    path: &Path,
+    opts: &ReadOptions,
+) -> Result<(DemoSet, GapReport), DemoError> {
+    read_demos_with_report(open(path)?, &path.display().to_string(), opts)
 }
 
 /// Reads a constraints table (`demo,<name>,<name>…`, `demo` may be `clip`) from

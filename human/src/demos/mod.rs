@@ -7,6 +7,8 @@
 //! - [`DemoSet`]: a file's worth of either kind.
 //! - [`ConstraintTable`]: named constraint values per demo (obstacle position,
 //!   object size, …).
+//! - [`gaps`]: tracker drop-outs (missing positions): short gaps filled, long
+//!   ones cut out, with a [`GapReport`] of what was done.
 //! - [`segment`]: cut continuous recordings at minima of speed.
 //!
 //! # CSV formats (version 1)
@@ -34,7 +36,21 @@
 //!   `frame` value (or, without that column, a `t` value; with neither, a frame
 //!   ends when a joint repeats). Every frame of a demo names the same joints; their
 //!   order in the demo's first frame is the order of [`ChainDemo::joints`].
-//! - Coordinates are finite numbers in any unit (the learner keeps the file's).
+//! - Coordinates are finite numbers in any unit (the learner keeps the file's),
+//!   or `nan` (any case: `nan`, `NaN`, `NAN`) where the tracker lost the point or
+//!   joint; with [`GapOptions::zero_is_missing`] a position that is exactly
+//!   `0,0,0` (`0,0` in 2-D) is missing too. A position with any coordinate
+//!   `nan` is missing as a whole. Infinite values and text that is no number
+//!   are errors. The readers mend missing positions by the rules of [`gaps`]:
+//!   per point or joint (of the chains file's joints read,
+//!   [`ReadOptions::joints`]), a run of at most [`GapOptions::max_gap`]
+//!   (default 3) missing frames with valid frames on both sides is filled by
+//!   linear interpolation in time; a longer run, or one at the start or end of
+//!   a demo, is cut out and splits the demo into pieces `<demo>~1`, `<demo>~2`,
+//!   … (a demo left in one piece keeps its id); pieces of fewer than 3 frames
+//!   are dropped. A joint missing in every frame of a demo, and a demo of which
+//!   nothing of 3 frames is left, are errors. A demo without missing positions
+//!   is read as it is.
 //!
 //! Every error names the file, the 1-based line and column (and the column's name)
 //! of the offending field: see [`DemoError`].
@@ -47,13 +63,17 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod csv;
+pub mod gaps;
 pub mod segment;
 
 pub use csv::{
-    Axes, ReadOptions, read_chains, read_chains_csv, read_constraints, read_constraints_csv,
-    read_demos, read_demos_csv, read_points, read_points_csv, write_chains, write_chains_csv,
+    Axes, ReadOptions, read_chains, read_chains_csv, read_chains_csv_with_report,
+    read_chains_with_report, read_constraints, read_constraints_csv, read_demos, read_demos_csv,
+    read_demos_csv_with_report, read_demos_with_report, read_points, read_points_csv,
+    read_points_csv_with_report, read_points_with_report, write_chains, write_chains_csv,
     write_constraints, write_constraints_csv, write_points, write_points_csv,
 };
+pub use gaps::{GapOptions, GapReport};
 pub use segment::{
     Boundary, SegmentOptions, SegmentRecord, SegmentReport, Verdict, find_movements,
     segment_at_speed_minima, segment_chains, segment_points, speed_profile,
@@ -321,6 +341,80 @@ pub enum DemoError {
         demo: String,
         /// The constraints file (its label).
         file: String,
+    },
+    /// A joint (or a point demo's point) is missing in every frame of a demo
+    /// (see [`gaps`]).
+    #[error(
+        "{}demo `{demo}`: {} is missing ({rule}) in every frame ({}); {}",
+        gaps::place(.at), gaps::what(.joint), gaps::count(*.frames, "frame", "frames"),
+        gaps::advice(.joint)
+    )]
+    AllMissing {
+        /// The demo's first row, when read from a file.
+        at: Option<Location>,
+        /// The demo.
+        demo: String,
+        /// The joint; `None` for a point demo.
+        joint: Option<String>,
+        /// The demo's frames.
+        frames: usize,
+        /// What counts as missing, in words (`nan`, `nan or 0,0,0`).
+        rule: &'static str,
+    },
+    /// No piece of at least [`gaps::MIN_PIECE_FRAMES`] frames is left of a demo
+    /// once its drop-outs that cannot be filled are cut out (see [`gaps`]).
+    #[error(
+        "{}demo `{demo}`: nothing usable is left after its drop-outs: {missing} of its \
+         {frames} frames miss a position ({rule}), and no piece of at least 3 frames remains \
+         between the gaps that cannot be filled ({gap}; gaps of up to {max_gap} frames with \
+         valid frames on both sides are filled); raise the largest gap filled (--max-gap), \
+         check the tracker, or leave the joint out (--joints for segment, --chain for fit \
+         and cv)",
+        gaps::place(.at)
+    )]
+    TooFewFrames {
+        /// The demo's first row, when read from a file.
+        at: Option<Location>,
+        /// The demo.
+        demo: String,
+        /// The demo's frames.
+        frames: usize,
+        /// Frames in which a position is missing.
+        missing: usize,
+        /// The longest gap that cannot be filled, in words.
+        gap: String,
+        /// [`GapOptions::max_gap`].
+        max_gap: usize,
+        /// What counts as missing, in words.
+        rule: &'static str,
+    },
+    /// A demo split at its drop-outs would give a piece the id of another demo.
+    #[error(
+        "{}demo `{demo}` is split at its drop-outs into pieces `{demo}~1`, `{demo}~2`, ..., \
+         but demo `{id}` is already in the set; rename that demo",
+        .file.as_ref().map(|f| format!("{f}: ")).unwrap_or_default()
+    )]
+    PieceIdTaken {
+        /// The file, when read from one.
+        file: Option<String>,
+        /// The demo that was split.
+        demo: String,
+        /// The id twice in the set.
+        id: String,
+    },
+    /// [`ReadOptions::joints`] names a joint that a demo of the file does not have.
+    #[error(
+        "{at}: demo `{demo}` has no joint `{joint}` (it has {known}); name only joints the file has"
+    )]
+    NoSelectedJoint {
+        /// The demo's first row.
+        at: Location,
+        /// The demo.
+        demo: String,
+        /// The joint asked for.
+        joint: String,
+        /// The demo's joints, comma-separated.
+        known: String,
     },
     /// A segmentation setting is out of range.
     #[error("segmentation option {field} = {value} is not in {allowed}")]

@@ -1373,7 +1373,10 @@ fn read_csv_text(
             axes = Axes::Image;
         }
     }
-    let opts = ReadOptions { axes, ..*opts };
+    let opts = ReadOptions {
+        axes,
+        ..opts.clone()
+    };
     let demos = demos::read_points(text.as_bytes(), file, &opts)?;
     if let Some(d) = demos.iter().find(|d| d.dim != 2) {
         return Err(content(format!(

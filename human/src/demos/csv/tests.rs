@@ -119,7 +119,8 @@ fn errors_name_file_line_and_column() {
         ),
         (
             "demo,t,x,y\na,0,NaN,1\n",
-            "p.csv:2:3 (column `x`): NaN is not a finite number",
+            "p.csv:2: demo `a`: the point is missing (nan) in every frame (1 frame); check the \
+             tracker's output, or leave the demo out of the file",
         ),
         (
             "demo,t,x,y\na,inf,1,1\n",
