@@ -115,8 +115,10 @@ impl SegmentOptions {
     }
 }
 
-/// What bounds a piece of a recording.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What bounds a piece of a recording (serialised as `{"kind": "clip_start"}`,
+/// `{"kind": "rest", "speed": ...}`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Boundary {
     /// The first frame of the recording.
     ClipStart,
@@ -147,8 +149,10 @@ impl fmt::Display for Boundary {
     }
 }
 
-/// What became of a piece.
-#[derive(Debug, Clone, PartialEq)]
+/// What became of a piece (serialised as `{"kind": "kept", "id": ...}`,
+/// `{"kind": "too_slow"}`, `{"kind": "too_short"}`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Verdict {
     /// Kept as a movement, under this demo id (`<clip>#<k>`).
     Kept {
@@ -162,7 +166,7 @@ pub enum Verdict {
 }
 
 /// One piece of a recording between two cuts.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SegmentRecord {
     /// The recording's demo id.
     pub clip: String,
@@ -188,8 +192,9 @@ impl SegmentRecord {
     }
 }
 
-/// Every piece of every recording, with the settings that cut them.
-#[derive(Debug, Clone, PartialEq)]
+/// Every piece of every recording, with the settings that cut them
+/// (serialisable: `mimic-learner segment --json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SegmentReport {
     /// The thresholds used.
     pub options: SegmentOptions,
@@ -721,6 +726,32 @@ mod tests {
             "name the joint to segment chains by (one of shoulder,wrist)"
         );
         assert!(segment_at_speed_minima(&set, Some("hip"), &SegmentOptions::default()).is_err());
+    }
+
+    #[test]
+    fn the_report_serialises_as_segment_json_prints_it() {
+        let v = Vector3::new;
+        let (t, x, _) = reaches(&[(0.8, v(0.3, 0.0, 0.0), 0.5)], 0.0, 1);
+        let recs = find_movements("c", &t, &x, &SegmentOptions::default()).unwrap();
+        let report = SegmentReport {
+            options: SegmentOptions::default(),
+            by: Some("wrist".into()),
+            clips: vec![("c".into(), t.len())],
+            records: recs,
+        };
+        let j = serde_json::to_value(&report).unwrap();
+        assert_eq!(j["clips"], serde_json::json!([["c", t.len()]]));
+        assert_eq!(j["options"]["rest_speed"], 0.03);
+        let kept = j["records"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["verdict"]["kind"] == "kept")
+            .unwrap();
+        assert_eq!(kept["verdict"]["id"], "c#1");
+        assert_eq!(kept["bounds"][0]["kind"], "clip_start");
+        assert!(kept["frames"][1].as_u64().unwrap() > kept["frames"][0].as_u64().unwrap());
+        assert!(kept["peak_speed"].as_f64().unwrap() > 0.15);
     }
 
     #[test]
