@@ -9,11 +9,11 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mimic-learner"))
 }
 
-fn run(dir: &Path, args: &[&str]) -> Output {
+pub(crate) fn run(dir: &Path, args: &[&str]) -> Output {
     bin().current_dir(dir).args(args).output().unwrap()
 }
 
-fn ok(dir: &Path, args: &[&str]) -> Output {
+pub(crate) fn ok(dir: &Path, args: &[&str]) -> Output {
     let o = run(dir, args);
     assert!(
         o.status.success(),
@@ -24,7 +24,7 @@ fn ok(dir: &Path, args: &[&str]) -> Output {
     o
 }
 
-fn tmp(name: &str) -> PathBuf {
+pub(crate) fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mimic-learner-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();

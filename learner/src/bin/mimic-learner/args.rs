@@ -57,7 +57,9 @@ pub enum Command {
     /// component), baselines {"mean_fit": {mean_error, std_error}, "nearest":
     /// {...}}, truth_error (synthetic data with a truth file: {mean_error,
     /// std_error, baselines, noise}), folds, repeats, tests, demos,
-    /// constraints, synthetic (label or null), seed.
+    /// constraints, synthetic (label or null), seed, gaps (what was done
+    /// about tracker drop-outs: frames_filled, frames_cut, demos_split,
+    /// pieces_dropped, and per demo).
     #[command(after_help = EXIT_CODES)]
     Cv(CvArgs),
     /// Write SYNTHETIC demonstrations of a movement class.
@@ -76,7 +78,9 @@ pub enum Command {
     /// Split continuous recordings into single movements at speed minima.
     ///
     /// One demo per movement (ids `<clip>#<k>`), same format; prints what was
-    /// cut and why.
+    /// cut and why (--json: as one JSON object). Tracker drop-outs are mended
+    /// first (see --max-gap); a recording split at a long one gives pieces
+    /// `<clip>~1`, `<clip>~2`, ... and movements `<clip>~1#1`, ...
     #[command(after_help = EXIT_CODES)]
     Segment(SegmentArgs),
     /// Plot the mean and ±1, 2, 3 standard deviations along the first modes
@@ -176,6 +180,9 @@ pub struct DataArgs {
     /// Frame rate for demos whose times are NaN, frames/s.
     #[arg(long, value_name = "F")]
     pub fps: Option<f64>,
+    /// Tracker drop-outs.
+    #[command(flatten)]
+    pub gaps: GapArgs,
     /// Unit of point positions in reports [default: from a synthetic file's
     /// label, else `units`].
     #[arg(long, value_name = "U")]
@@ -289,9 +296,30 @@ pub struct EvalArgs {
     /// Frame rate for demos whose times are NaN, frames/s.
     #[arg(long, value_name = "F")]
     pub fps: Option<f64>,
-    /// Print the report as one JSON object on stdout.
+    /// Tracker drop-outs.
+    #[command(flatten)]
+    pub gaps: GapArgs,
+    /// Print the report as one JSON object on stdout (with `gaps`: what was
+    /// done about drop-outs).
     #[arg(long)]
     pub json: bool,
+}
+
+/// What to do about tracker drop-outs, for every subcommand that reads
+/// demonstrations.
+#[derive(Debug, Args)]
+pub struct GapArgs {
+    /// A position that is exactly 0,0,0 (0,0 in 2-D) is a drop-out too, as a
+    /// coordinate `nan` always is.
+    #[arg(long)]
+    pub zero_is_missing: bool,
+    /// Drop-outs of up to N frames with valid frames on both sides are filled
+    /// by linear interpolation; longer ones, and those at a demo's start or
+    /// end, are cut out and split the demo into `<demo>~1`, `<demo>~2`, ...
+    /// (pieces under 3 frames dropped); 0 fills nothing. A line on stderr
+    /// says what was done.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub max_gap: usize,
 }
 
 /// `segment`.
@@ -303,6 +331,16 @@ pub struct SegmentArgs {
     /// Frame rate for recordings whose times are NaN, frames/s.
     #[arg(long, value_name = "F")]
     pub fps: Option<f64>,
+    /// Tracker drop-outs (only those of --by and --joints count when
+    /// --joints is given; of every joint otherwise).
+    #[command(flatten)]
+    pub gaps: GapArgs,
+    /// Print one JSON object on stdout instead of the report: the report
+    /// (options, by, clips [[id, frames]], records [{clip, frames, cut,
+    /// times, peak_speed, bounds, verdict}]) and gaps (what was done about
+    /// drop-outs); the report's summary line goes to stderr.
+    #[arg(long)]
+    pub json: bool,
     /// The joint whose speed cuts chain recordings (needed for chains).
     #[arg(long, value_name = "JOINT")]
     pub by: Option<String>,

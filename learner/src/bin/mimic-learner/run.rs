@@ -9,7 +9,9 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-use mimic_human::demos::{self, ConstraintTable, DemoSet, PointDemo, ReadOptions, SegmentOptions};
+use mimic_human::demos::{
+    self, ConstraintTable, DemoSet, GapOptions, GapReport, PointDemo, ReadOptions, SegmentOptions,
+};
 use mimic_human::human::{Components, ShapeOptions};
 use mimic_human::model::eval::{self, CvReport};
 use mimic_human::model::{Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Trajectory};
@@ -17,8 +19,8 @@ use mimic_human::synth::{self, MovementClass, SynthOptions};
 use nalgebra::Vector3;
 
 use crate::args::{
-    ClassArg, Cli, Command, CvArgs, DataArgs, EndpointsArg, EvalArgs, FitArgs, GenerateArgs,
-    KindArg, ModesArgs, SegmentArgs, SynthArgs,
+    ClassArg, Cli, Command, CvArgs, DataArgs, EndpointsArg, EvalArgs, FitArgs, GapArgs,
+    GenerateArgs, KindArg, ModesArgs, SegmentArgs, SynthArgs,
 };
 use crate::failure::{Code, Failure, INPUT, MODEL, OUTPUT, Result, USAGE, usage};
 
@@ -65,14 +67,53 @@ fn label(path: &Path) -> (Option<String>, Option<String>) {
     (synthetic, unit)
 }
 
-fn read_opts(fps: Option<f64>) -> Result<ReadOptions> {
-    match fps {
+fn read_opts(fps: Option<f64>, gaps: &GapArgs) -> Result<ReadOptions> {
+    let opts = match fps {
         Some(f) if !(f > 0.0 && f.is_finite()) => {
-            Err(usage(format!("--fps {f} is not a positive frame rate")))
+            return Err(usage(format!("--fps {f} is not a positive frame rate")));
         }
-        Some(f) => Ok(ReadOptions::with_fps(f)),
-        None => Ok(ReadOptions::default()),
+        Some(f) => ReadOptions::with_fps(f),
+        None => ReadOptions::default(),
+    };
+    Ok(ReadOptions {
+        gaps: GapOptions {
+            zero_is_missing: gaps.zero_is_missing,
+            max_gap: gaps.max_gap,
+        },
+        ..opts
+    })
+}
+
+/// Reads demos file `path`; says on stderr what was done about drop-outs, if
+/// anything.
+fn read_demos(path: &Path, opts: &ReadOptions) -> Result<(DemoSet, GapReport)> {
+    let (set, gaps) = demos::read_demos_csv_with_report(path, opts).code(INPUT)?;
+    if !gaps.is_clean() {
+        eprintln!("mimic-learner: {}: {gaps}", path.display());
     }
+    Ok((set, gaps))
+}
+
+/// The read options of the shared data flags: with --chain, only its joints
+/// count for drop-outs.
+fn data_read_opts(d: &DataArgs) -> Result<ReadOptions> {
+    let opts = read_opts(d.fps, &d.gaps)?;
+    Ok(match &d.chain {
+        Some(s) => opts.with_joints(&parse_chain(s)?.concat()),
+        None => opts,
+    })
+}
+
+/// A report as JSON with what was done about drop-outs as `gaps`, after the
+/// report's own fields.
+fn with_gaps<T: serde::Serialize>(report: &T, gaps: &GapReport) -> Result<String> {
+    #[derive(serde::Serialize)]
+    struct WithGaps<'a, T> {
+        #[serde(flatten)]
+        report: &'a T,
+        gaps: &'a GapReport,
+    }
+    serde_json::to_string(&WithGaps { report, gaps }).code(OUTPUT)
 }
 
 fn parse_chain(spec: &str) -> Result<Vec<Vec<String>>> {
@@ -90,7 +131,14 @@ fn parse_chain(spec: &str) -> Result<Vec<Vec<String>>> {
 
 /// Demos, constraints and fit options from the shared data flags.
 fn load(d: &DataArgs) -> Result<(DemoSet, Option<ConstraintTable>, FitOptions)> {
-    let set = demos::read_demos_csv(&d.demos, &read_opts(d.fps)?).code(INPUT)?;
+    load_reporting(d).map(|(set, constraints, opts, _)| (set, constraints, opts))
+}
+
+/// [`load`], with what was done about drop-outs.
+fn load_reporting(
+    d: &DataArgs,
+) -> Result<(DemoSet, Option<ConstraintTable>, FitOptions, GapReport)> {
+    let (set, gaps) = read_demos(&d.demos, &data_read_opts(d)?)?;
     if set.is_empty() {
         return Err(Failure {
             code: INPUT,
@@ -172,7 +220,7 @@ fn load(d: &DataArgs) -> Result<(DemoSet, Option<ConstraintTable>, FitOptions)> 
             .unwrap_or_else(|| "units".to_owned()),
         ..FitOptions::default()
     };
-    Ok((set, constraints, opts))
+    Ok((set, constraints, opts, gaps))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<()> {
@@ -315,10 +363,10 @@ fn truth_path(demos: &Path, given: Option<&PathBuf>) -> Option<PathBuf> {
     })
 }
 
-fn print_report(r: &CvReport, json: bool) -> Result<()> {
+fn print_report(r: &CvReport, json: bool, gaps: &GapReport) -> Result<()> {
     let mut out = std::io::stdout().lock();
     let text = if json {
-        serde_json::to_string(r).code(OUTPUT)?
+        with_gaps(r, gaps)?
     } else {
         let mut s = String::new();
         if let Some(l) = &r.synthetic {
@@ -402,9 +450,9 @@ fn print_report(r: &CvReport, json: bool) -> Result<()> {
 }
 
 fn cv(a: &CvArgs) -> Result<()> {
-    let (set, table, opts) = load(&a.data)?;
+    let (set, table, opts, gaps) = load_reporting(&a.data)?;
     let truth = match truth_path(&a.data.demos, a.truth.as_ref()) {
-        Some(p) => Some(demos::read_demos_csv(&p, &read_opts(a.data.fps)?).code(INPUT)?),
+        Some(p) => Some(read_demos(&p, &data_read_opts(&a.data)?)?.0),
         None => None,
     };
     let quiet = a.quiet;
@@ -425,7 +473,7 @@ fn cv(a: &CvArgs) -> Result<()> {
     )
     .with_context(|| format!("cross-validating {}", a.data.demos.display()))
     .code(MODEL)?;
-    print_report(&r, a.json)
+    print_report(&r, a.json, &gaps)
 }
 
 fn synth_cmd(a: &SynthArgs) -> Result<()> {
@@ -463,24 +511,40 @@ fn synth_cmd(a: &SynthArgs) -> Result<()> {
 
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
     let model = read_model(&a.model)?;
-    let ro = read_opts(a.fps)?;
-    let set = demos::read_demos_csv(&a.demos, &ro).code(INPUT)?;
+    // A chain model's joints are the ones whose drop-outs count.
+    let ro = read_opts(a.fps, &a.gaps)?;
+    let ro = if model.joints.is_empty() {
+        ro
+    } else {
+        ro.with_joints(&model.joints)
+    };
+    let (set, gaps) = read_demos(&a.demos, &ro)?;
     let table = match &a.constraints {
         Some(p) => Some(demos::read_constraints_csv(p).code(INPUT)?),
         None => None,
     };
     let truth = match truth_path(&a.demos, a.truth.as_ref()) {
-        Some(p) => Some(demos::read_demos_csv(&p, &ro).code(INPUT)?),
+        Some(p) => Some(read_demos(&p, &ro)?.0),
         None => None,
     };
     let r = eval::evaluate(&model, &set, table.as_ref(), truth.as_ref())
         .with_context(|| format!("evaluating on {}", a.demos.display()))
         .code(MODEL)?;
-    print_report(&r, a.json)
+    print_report(&r, a.json, &gaps)
 }
 
 fn segment(a: &SegmentArgs) -> Result<()> {
-    let set = demos::read_demos_csv(&a.demos, &read_opts(a.fps)?).code(INPUT)?;
+    // The joints that matter: --by and --joints, when --joints is given.
+    let ro = read_opts(a.fps, &a.gaps)?;
+    let ro = match &a.joints {
+        Some(j) => {
+            let mut names: Vec<&str> = j.split(',').map(str::trim).collect();
+            names.extend(a.by.as_deref());
+            ro.with_joints(&names)
+        }
+        None => ro,
+    };
+    let (set, gaps) = read_demos(&a.demos, &ro)?;
     let (out, report) =
         demos::segment_at_speed_minima(&set, a.by.as_deref(), &SegmentOptions::default())
             .code(INPUT)?;
@@ -510,7 +574,13 @@ fn segment(a: &SegmentArgs) -> Result<()> {
             demos::write_chains_csv(&a.out, &c, &heads).code(OUTPUT)?;
         }
     }
-    print!("{report}");
+    if a.json {
+        let text = report.to_string();
+        eprintln!("mimic-learner: {}", text.lines().next().unwrap_or_default());
+        println!("{}", with_gaps(&report, &gaps)?);
+    } else {
+        print!("{report}");
+    }
     Ok(())
 }
 
