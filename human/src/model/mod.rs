@@ -270,19 +270,20 @@ pub enum Selection {
     /// on `b` (RMS of the held-out coefficients), q by explained variance,
     /// generation by the DCS, unbounded: the model before guarded selection.
     Search,
-    /// The default. Inner folds (leave-one-out with up to [`LOO_MAX_DEMOS`]
-    /// demos) score, by the error of the generated movement against the
-    /// held-out one (the measure of `cv`), the two baselines, the nearest demo
-    /// shrunk towards the mean ([`SHRINK_WEIGHTS`]) and every DCS candidate at
-    /// several explained-variance levels ([`GUARD_LEVELS`] up to the
-    /// option's). The better baseline generates unless another variant beats
-    /// its mean by more than one standard error of the paired difference with
-    /// a worst held-out error no worse than its; then the lowest mean of those
-    /// does. The DCS's output is bounded ([`Guard`]): its
-    /// coefficients are clamped to the training range grown by
-    /// [`GUARD_MARGIN`], and for constraints farther from every training demo
-    /// than the training demos are from each other it is blended towards the
-    /// nearest training demo's shape, reaching it at twice that distance.
+    /// The default. Held-out folds of the training demos (leave-one-out with
+    /// up to [`LOO_MAX_DEMOS`]) score, by the error of the generated movement
+    /// against the held-out one (the measure of `cv`), the two baselines, the
+    /// nearest demo shrunk towards the mean ([`SHRINK_WEIGHTS`]) and every DCS
+    /// candidate at several explained-variance levels ([`GUARD_LEVELS`] up to
+    /// the option's); the simplest variant within one standard error of the
+    /// best generates (with few demos the choosing itself is checked by nested
+    /// leave-one-out; details in `select.rs`). The DCS's output is bounded
+    /// ([`Guard`]): its coefficients are clamped to the training range grown
+    /// by [`GUARD_MARGIN`], and for constraints farther from every training
+    /// demo than the median spacing of the training demos it is blended
+    /// towards the nearest training demo's shape, reaching it at twice that
+    /// distance. Chains placed on full poses bound the placement's scale
+    /// ([`PLACEMENT_SCALE_MARGIN`]).
     #[default]
     Guarded,
 }
@@ -432,7 +433,7 @@ pub struct Guard {
     /// The weight `w` of [`Method::ShrunkNearest`], in [0, 1].
     #[serde(default)]
     pub shrink: f64,
-    /// The largest distance of a training demo to its nearest other one, in
+    /// The median distance of a training demo to its nearest other one, in
     /// the normalised constraint space: the DCS is used as is within it of a
     /// training demo and blended into the nearest demo's shape beyond.
     pub spacing: f64,

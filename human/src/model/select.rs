@@ -1,17 +1,30 @@
 //! [`Selection::Guarded`]: what generates, chosen on the training demos alone
 //! by held-out error of the generated movements, and the bounds of the DCS.
 //!
-//! Every fold refits the shape model on its training part (so a held-out demo
-//! never shapes the PCA it is measured in), then scores, on the held-out demos
-//! with the measure of `cv` ([`eval::trajectory_error`]):
-//! - the two baselines, mean fit and nearest, with the fold's components;
-//! - every DCS candidate at every explained-variance level, each bounded as the
-//!   final model will be ([`Guard`]).
+//! Every fold (leave-one-out up to [`LOO_MAX_DEMOS`] demos, else
+//! [`FitOptions::inner_folds`] folds) refits the shape model on its training
+//! part, so that a held-out demo never shapes the PCA it is measured in, and
+//! scores on the held-out demos, with the measure of `cv`
+//! ([`eval::trajectory_error`]):
+//! - the two baselines, mean fit and nearest;
+//! - the nearest demo shrunk towards the mean ([`SHRINK_WEIGHTS`]);
+//! - every DCS candidate at every explained-variance level, each bounded as
+//!   the final model will be ([`Guard`]).
 //!
-//! The DCS variant of lowest mean held-out error is kept if that mean is below
-//! the better baseline's and its worst held-out error is no worse than that
-//! baseline's worst; otherwise the better baseline generates. The final model
-//! refits the chosen (or, for a baseline, the best) DCS variant on all demos.
+//! **Choosing** ([`decide`]) is the one-standard-error rule: of the variants
+//! whose mean held-out error is within one standard error (of the paired
+//! difference) of the lowest, the simplest generates: mean fit, the shrunk
+//! nearest demos (most shrunk first), the nearest demo, the DCS variants.
+//! **With [`NESTED_MIN_DEMOS`] to [`NESTED_MAX_DEMOS`] demos** the lowest of
+//! some forty held-out means is an optimistic estimate, so the choosing itself
+//! is judged by nested leave-one-out: without each demo in turn, what would
+//! the rule have chosen among every variant, and what between the two
+//! baselines alone, and how did that choice do on the demo left out. Every
+//! variant is allowed only if choosing among them all was no worse on every
+//! demo and better on the mean; otherwise the rule chooses between the
+//! baselines. The final model refits the chosen DCS variant (or, when
+//! something else generates, the best one, kept for `--method dcs`) on all
+//! demos.
 
 use super::eval::{self, trajectory_error};
 use super::fit::{Prepared, choose_dcs, prepare, subset};
@@ -114,10 +127,6 @@ fn guard_for(
     }
 }
 
-/// Above [`NESTED_MAX_DEMOS`], how many standard errors of the paired
-/// difference a variant must beat the better baseline's mean by.
-const SWITCH_SE: f64 = 1.0;
-
 /// From this many demos up to [`NESTED_MAX_DEMOS`], the choosing is judged by
 /// nested leave-one-out (4 demos left in the inner folds' training parts).
 pub const NESTED_MIN_DEMOS: usize = 5;
@@ -125,24 +134,32 @@ pub const NESTED_MIN_DEMOS: usize = 5;
 /// Up to this many demos, nested leave-one-out.
 pub const NESTED_MAX_DEMOS: usize = 10;
 
-/// What the held-out `errors` (mean fit, nearest, then the others) choose: the
-/// better baseline by mean, unless another variant beats its mean by more than
-/// `se` standard errors of the paired difference with a worst held-out error
-/// no worse than its; then the lowest mean of those.
-fn decide(errors: &[Vec<f64>], se: f64) -> usize {
-    let better = usize::from(mean(&errors[1]) < mean(&errors[0]));
-    let (bm, bw) = (mean(&errors[better]), worst(&errors[better]));
-    let mut chosen = better;
-    for (k, e) in errors.iter().enumerate().skip(2) {
-        let m = mean(e);
-        if m + se * paired_se(e, &errors[better]) < bm
-            && worst(e) <= bw
-            && m < mean(&errors[chosen])
-        {
-            chosen = k;
+/// What the held-out `errors` choose (in the order of [`Variant`]s: mean fit,
+/// nearest, the shrunk nearest demos, the DCS variants; or the first two
+/// alone): the one-standard-error rule. Of the variants whose mean is within
+/// one standard error of the paired difference from the lowest mean, the
+/// simplest: mean fit, then the nearest demo shrunk the most, …, the nearest
+/// demo itself, then the DCS variants in their order (fewer components
+/// first). With a handful of demos the held-out means are noisy, and the
+/// simpler answer is the safer one when the data cannot tell them apart.
+fn decide(errors: &[Vec<f64>]) -> usize {
+    let best = (0..errors.len()).fold(0, |b, k| {
+        if mean(&errors[k]) < mean(&errors[b]) {
+            k
+        } else {
+            b
         }
-    }
-    chosen
+    });
+    let shrunk = 2..errors.len().min(2 + SHRINK_WEIGHTS.len());
+    let simplest_first = std::iter::once(0)
+        .chain(shrunk)
+        .chain(std::iter::once(1))
+        .chain(2 + SHRINK_WEIGHTS.len()..errors.len());
+    let bound = |k: usize| mean(&errors[best]) + paired_se(&errors[k], &errors[best]);
+    simplest_first
+        .filter(|&k| k < errors.len())
+        .find(|&k| k == best || mean(&errors[k]) <= bound(k))
+        .unwrap_or(best)
 }
 
 /// A variant scored: a baseline, a shrunk nearest demo, or a DCS setting at
@@ -319,8 +336,8 @@ pub(super) fn fit_guarded(
         folds,
         seed,
     )?;
-    let full = decide(&errors, SWITCH_SE);
-    let base = decide(&errors[..2], 0.0);
+    let full = decide(&errors);
+    let base = decide(&errors[..2]);
     // With few demos the lowest of many held-out means is optimistic: judge
     // the choosing itself by nested leave-one-out.
     let nested = if folds == n && (NESTED_MIN_DEMOS..=NESTED_MAX_DEMOS).contains(&n) {
@@ -338,10 +355,7 @@ pub(super) fn fit_guarded(
                     n - 1,
                     seed,
                 )?;
-                Ok((
-                    errors[decide(&inner, SWITCH_SE)][j],
-                    errors[decide(&inner[..2], 0.0)][j],
-                ))
+                Ok((errors[decide(&inner)][j], errors[decide(&inner[..2])][j]))
             })
             .collect::<Result<Vec<(f64, f64)>, ModelError>>()?;
         Some(picks.into_iter().unzip::<f64, f64, Vec<f64>, Vec<f64>>())
@@ -397,14 +411,14 @@ pub(super) fn fit_guarded(
     };
     let reason = if chosen == better {
         format!(
-            "by {how}, {} generates (best DCS: {}; {}){nested_note}",
+            "by {how} and the one-standard-error rule, {} generates (best DCS: {}; {}){nested_note}",
             describe(&scores[better]),
             describe(&scores[best_dcs]),
             describe(&scores[1 - better])
         )
     } else {
         format!(
-            "by {how}, {} generates, ahead of the better baseline {} (the other baseline {}; best DCS {}){nested_note}",
+            "by {how} and the one-standard-error rule, {} generates, ahead of the baseline {} (the other baseline {}; best DCS {}){nested_note}",
             describe(&scores[chosen]),
             describe(&scores[better]),
             describe(&scores[1 - better]),
