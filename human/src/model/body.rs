@@ -106,8 +106,8 @@ impl BodyOptions {
         let length = if self.scale {
             let idx = chain
                 .iter()
-                .map(|j| demo.joint_index(j))
-                .collect::<Result<Vec<_>, _>>()?;
+                .map(|j| demo.joint_index(j).map_err(ModelError::from))
+                .collect::<Result<Vec<_>, ModelError>>()?;
             let mut total = 0.0;
             for f in &demo.frames {
                 total += idx
