@@ -316,12 +316,6 @@ impl HumanModel {
             Shape::Directions(d) => {
                 let mut frames = if self.is_effector_request(start, end) {
                     self.place_effector(&d, &start[0], &end[0])?
-                } else if let Some(g) = &self.guard {
-                    let align = crate::human::AlignOptions {
-                        max_scale: Some(g.max_scale.max(1.0)),
-                        ..self.shape.align
-                    };
-                    self.shape.place_chain_with(&d, start, end, &align)?
                 } else {
                     self.shape.place_chain(&d, start, end)?
                 };

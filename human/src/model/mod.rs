@@ -282,8 +282,7 @@ pub enum Selection {
     /// by [`GUARD_MARGIN`], and for constraints farther from every training
     /// demo than the median spacing of the training demos it is blended
     /// towards the nearest training demo's shape, reaching it at twice that
-    /// distance. Chains placed on full poses bound the placement's scale
-    /// ([`PLACEMENT_SCALE_MARGIN`]).
+    /// distance.
     #[default]
     Guarded,
 }
@@ -295,13 +294,6 @@ pub const LOO_MAX_DEMOS: usize = 20;
 /// The explained-variance levels [`Selection::Guarded`] tries below the
 /// option's own ([`ShapeOptions::components`]).
 pub const GUARD_LEVELS: [f64; 3] = [0.5, 0.8, 0.9];
-
-/// A guarded chain model places a shape on full start and end poses with its
-/// turning scaled by at most this factor times the largest scale the
-/// alignment gave a training demo (or the inverse): the paper's placement
-/// (§2.4) stretches a shape that turns little onto a start and end far apart
-/// without limit, until its links wrap round.
-pub const PLACEMENT_SCALE_MARGIN: f64 = 1.5;
 
 /// The weights of the shrunk nearest demo [`Selection::Guarded`] tries.
 pub const SHRINK_WEIGHTS: [f64; 3] = [0.25, 0.5, 0.75];
@@ -441,20 +433,12 @@ pub struct Guard {
     pub lower: Vec<f64>,
     /// Upper bound of each coefficient.
     pub upper: Vec<f64>,
-    /// The largest scale (or inverse) a placement on full chain poses may
-    /// use: [`PLACEMENT_SCALE_MARGIN`] times the training demos' largest.
-    #[serde(default = "unbounded")]
-    pub max_scale: f64,
     /// Held-out folds of the scoring (the number of demos: leave-one-out).
     pub folds: usize,
     /// Every variant scored; the chosen one first.
     pub scores: Vec<VariantScore>,
     /// Why, in one sentence (printed by `fit`).
     pub reason: String,
-}
-
-fn unbounded() -> f64 {
-    f64::MAX
 }
 
 /// The training demo nearest to a request's constraints.

@@ -66,19 +66,10 @@ fn components_for(pca: &crate::human::Pca, level: Option<f64>) -> usize {
 /// the training demos, the spacing of their constraints), choosing `method`.
 fn guard_for(
     model: &HumanModel,
-    prepared: &Prepared,
     method: Method,
     components: usize,
     explained: Option<f64>,
 ) -> Guard {
-    let max_scale = PLACEMENT_SCALE_MARGIN
-        * prepared
-            .shape
-            .training
-            .iter()
-            .map(|t| t.transform.scale.max(1.0 / t.transform.scale))
-            .filter(|s| s.is_finite())
-            .fold(1.0, f64::max);
     let q = model.shape.pca.len();
     let (mut lower, mut upper) = (vec![f64::INFINITY; q], vec![f64::NEG_INFINITY; q]);
     for t in &model.training {
@@ -118,7 +109,6 @@ fn guard_for(
         explained,
         shrink: 1.0,
         spacing,
-        max_scale,
         lower,
         upper,
         folds: 0,
@@ -214,7 +204,7 @@ fn held_out_errors(
         let p = prepare(&subset(demos, &train), constraints, opts)?;
         let q = p.shape.shape.pca.len();
         let mut base = p.assemble(&first.apply(&opts.dcs), Vec::new(), q, opts, seed)?;
-        base.guard = Some(guard_for(&base, &p, Method::Nearest, q, None));
+        base.guard = Some(guard_for(&base, Method::Nearest, q, None));
         let held = subset(demos, &test);
         let tests = eval::refs(&base, &held)?;
         let mut requests = Vec::with_capacity(tests.len());
@@ -243,7 +233,7 @@ fn held_out_errors(
                         opts,
                         seed,
                     )?;
-                    m.guard = Some(guard_for(&m, &p, Method::Dcs, components, level));
+                    m.guard = Some(guard_for(&m, Method::Dcs, components, level));
                     dcs_model = m;
                     (&dcs_model, Method::Dcs)
                 }
@@ -305,7 +295,7 @@ pub(super) fn fit_guarded(
     if n < 4 {
         let (config, smoothing) = choose_dcs(&prepared.inputs, &prepared.outputs, opts, seed)?;
         let mut m = prepared.assemble(&config, smoothing, q, opts, seed)?;
-        let mut g = guard_for(&m, prepared, Method::Dcs, q, None);
+        let mut g = guard_for(&m, Method::Dcs, q, None);
         g.reason = format!(
             "{n} demonstrations are too few to hold any out (4 needed): the DCS generates, bounded"
         );
@@ -449,7 +439,7 @@ pub(super) fn fit_guarded(
         opts,
         seed,
     )?;
-    let mut g = guard_for(&m, prepared, scores[chosen].method, components, level);
+    let mut g = guard_for(&m, scores[chosen].method, components, level);
     if let Variant::Shrunk(w) = variants[chosen] {
         g.shrink = w;
     }

@@ -9,6 +9,7 @@ static GLOBAL: mimic_test_support::CountingAllocator = mimic_test_support::Count
 mod camera_geometry;
 mod cli;
 mod drop_outs;
+mod few_demos;
 mod no_alloc_track;
 // Shared with the unit tests and the benches, hence the path.
 #[path = "../support/synth.rs"]

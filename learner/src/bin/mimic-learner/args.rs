@@ -137,6 +137,24 @@ pub enum EndpointsArg {
     Never,
 }
 
+/// How `fit` decides what generates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SelectionArg {
+    /// The paper as written: q by explained variance, the DCS of eq. 5
+    /// (constant outputs, winner and neighbours), unbounded.
+    Paper,
+    /// The DCS settings grid chosen by inner folds on the PCA coefficients,
+    /// unbounded (mimic before guarded selection).
+    Search,
+    /// Held-out scoring (leave-one-out up to 20 demos) of every DCS setting
+    /// at several explained-variance levels and of the two baselines by the
+    /// error of the generated movements; the DCS only if it beats the better
+    /// baseline on the mean without a worse worst case; its output bounded and
+    /// blended into the nearest training demo far from the training
+    /// constraints.
+    Guarded,
+}
+
 /// The movement classes of `synth`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ClassArg {
@@ -146,6 +164,9 @@ pub enum ClassArg {
     Obstacle,
     /// 2D grasps, 9 hand markers, objects of varying size and orientation.
     Grasp,
+    /// 2D handwriting-like strokes of one shape (--stroke), placed anywhere
+    /// on the page, each deformed a little: the few-demonstration regime.
+    Strokes,
 }
 
 /// The data options shared by `fit` and `cv`.
@@ -187,9 +208,44 @@ pub struct DataArgs {
     /// label, else `units`].
     #[arg(long, value_name = "U")]
     pub unit: Option<String>,
-    /// Folds of the training-only search of DCS settings (≥ 2).
+    /// Folds of the training-only search of DCS settings (≥ 2; guarded
+    /// selection uses leave-one-out up to 20 demos).
     #[arg(long, value_name = "K", default_value_t = 5)]
     pub inner_folds: usize,
+    /// How the fit decides what generates (fit's report says what it chose
+    /// and why).
+    #[arg(long, value_enum, default_value = "guarded")]
+    pub selection: SelectionArg,
+    /// What differs between bodies, normalised before the model sees a chain.
+    #[command(flatten)]
+    pub body: BodyArgs,
+}
+
+/// Normalising chain demos into each person's body frame, so that a model of
+/// one person generates for another (any of these turns it on; the model
+/// keeps the settings and `eval` applies them to its test demos).
+#[derive(Debug, Args)]
+pub struct BodyArgs {
+    /// Two joints whose direction is the body's x axis, e.g.
+    /// `L_shoulder,R_shoulder` (x along them, z along --up; origin at the
+    /// chain's base in the first frame).
+    #[arg(long, value_name = "J1,J2")]
+    pub body_frame: Option<String>,
+    /// The recording's vertical, for --body-frame.
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        default_value = "0,-1,0",
+        allow_hyphen_values = true
+    )]
+    pub up: String,
+    /// Divide positions by the chain's length (the sum of its links' mean
+    /// lengths), so that constraints are fractions of the arm's reach.
+    #[arg(long)]
+    pub body_scale: bool,
+    /// Mirror x in the body frame: a left limb seen as a right one.
+    #[arg(long)]
+    pub mirror: bool,
 }
 
 /// `fit`.
@@ -223,12 +279,21 @@ pub struct GenerateArgs {
     /// Samples of the output [default: the model's].
     #[arg(long, value_name = "N")]
     pub samples: Option<usize>,
-    /// Baseline instead of the model: `mean-fit` or `nearest`.
+    /// Instead of what the model chose: `dcs` (its DCS, bounded if the
+    /// model is guarded), `mean-fit` or `nearest`.
     #[arg(long, value_name = "M")]
     pub method: Option<String>,
     /// Where to write the trajectory (CSV).
     #[arg(long, value_name = "TRAJ.csv")]
     pub out: PathBuf,
+    /// Print one JSON object on stdout: out, method, warnings, the
+    /// constraints used, outside_training (whether any constraint is outside
+    /// the training range), nearest_training {demo, distance} (distance in
+    /// the constraint space scaled so that the training values span [0, 1]
+    /// per constraint), blend (how far a guarded DCS gave way to the nearest
+    /// demo's shape, 0..1).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `cv`.
@@ -243,6 +308,11 @@ pub struct CvArgs {
     /// Repeats, each a new shuffle.
     #[arg(long, value_name = "R", default_value_t = 1)]
     pub repeats: usize,
+    /// Cross-validate on N demos drawn from the file (seeded by --seed)
+    /// instead of all: the few-demonstration regime (with --folds N:
+    /// leave-one-out).
+    #[arg(long, value_name = "N")]
+    pub subset: Option<usize>,
     /// Noise-free demos of synthetic data (same ids) for truth_error
     /// [default: FILE.truth.csv beside a synthetic --demos, if present].
     #[arg(long, value_name = "FILE.csv")]
@@ -267,9 +337,15 @@ pub struct SynthArgs {
     /// Seed.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Tracker noise σ, degrees (the paper's tracker: 4.6).
-    #[arg(long, value_name = "DEG", default_value_t = 4.6)]
-    pub noise: f64,
+    /// Tracker noise σ: degrees for the arm and hand classes [default: 4.6,
+    /// the paper's tracker]; strokes: per coordinate in units of the
+    /// letter's size [default: 0.005].
+    #[arg(long, value_name = "SIGMA")]
+    pub noise: Option<f64>,
+    /// The stroke of --class strokes: c, s, wave, loop, u, hook, spiral,
+    /// zigzag.
+    #[arg(long, value_name = "NAME")]
+    pub stroke: Option<String>,
     /// Frame rate [default: 8 (arm), 8.5 (grasp), the paper's].
     #[arg(long, value_name = "F")]
     pub fps: Option<f64>,
@@ -299,8 +375,17 @@ pub struct EvalArgs {
     /// Tracker drop-outs.
     #[command(flatten)]
     pub gaps: GapArgs,
+    /// Mirror the test demos (in the model's body frame): a left limb tested
+    /// against a model of right ones.
+    #[arg(long)]
+    pub mirror: bool,
+    /// The vertical of the test recording, when its camera is not the
+    /// training one's (a body-frame model; default: the model's --up).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub up: Option<String>,
     /// Print the report as one JSON object on stdout (with `gaps`: what was
-    /// done about drop-outs).
+    /// done about drop-outs; `within`: the model's held-out error on its own
+    /// training demos and this error's ratio to it).
     #[arg(long)]
     pub json: bool,
 }

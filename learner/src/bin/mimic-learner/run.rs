@@ -13,14 +13,18 @@ use mimic_human::demos::{
     self, ConstraintTable, DemoSet, GapOptions, GapReport, PointDemo, ReadOptions, SegmentOptions,
 };
 use mimic_human::human::{Components, ShapeOptions};
+use mimic_human::model::body::BodyOptions;
 use mimic_human::model::eval::{self, CvReport};
-use mimic_human::model::{Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Trajectory};
+use mimic_human::model::{
+    Endpoints, FitOptions, GenerateRequest, HumanModel, Method, Selection, Trajectory,
+};
+use mimic_human::synth::strokes::{Stroke, StrokeOptions, strokes};
 use mimic_human::synth::{self, MovementClass, SynthOptions};
 use nalgebra::Vector3;
 
 use crate::args::{
-    ClassArg, Cli, Command, CvArgs, DataArgs, EndpointsArg, EvalArgs, FitArgs, GapArgs,
-    GenerateArgs, KindArg, ModesArgs, SegmentArgs, SynthArgs,
+    BodyArgs, ClassArg, Cli, Command, CvArgs, DataArgs, EndpointsArg, EvalArgs, FitArgs, GapArgs,
+    GenerateArgs, KindArg, ModesArgs, SegmentArgs, SelectionArg, SynthArgs,
 };
 use crate::failure::{Code, Failure, INPUT, MODEL, OUTPUT, Result, USAGE, usage};
 
@@ -99,7 +103,18 @@ fn read_demos(path: &Path, opts: &ReadOptions) -> Result<(DemoSet, GapReport)> {
 fn data_read_opts(d: &DataArgs) -> Result<ReadOptions> {
     let opts = read_opts(d.fps, &d.gaps)?;
     Ok(match &d.chain {
-        Some(s) => opts.with_joints(&parse_chain(s)?.concat()),
+        Some(s) => {
+            let mut joints = parse_chain(s)?.concat();
+            // The body frame's joints are read too.
+            if let Some(f) = &d.body.body_frame {
+                for j in f.split(',').map(str::trim) {
+                    if !joints.iter().any(|k| k == j) {
+                        joints.push(j.to_owned());
+                    }
+                }
+            }
+            opts.with_joints(&joints)
+        }
         None => opts,
     })
 }
@@ -218,9 +233,52 @@ fn load_reporting(
             .clone()
             .or(unit)
             .unwrap_or_else(|| "units".to_owned()),
+        body: body_options(&d.body)?,
+        selection: match d.selection {
+            SelectionArg::Paper => Selection::Paper,
+            SelectionArg::Search => Selection::Search,
+            SelectionArg::Guarded => Selection::Guarded,
+        },
         ..FitOptions::default()
     };
     Ok((set, constraints, opts, gaps))
+}
+
+fn parse_up(text: &str) -> Result<[f64; 3]> {
+    let up: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| usage(format!("--up `{text}` is not X,Y,Z ({e})")))?;
+    match up.as_slice() {
+        [x, y, z] => Ok([*x, *y, *z]),
+        _ => Err(usage(format!("--up `{text}` is not X,Y,Z"))),
+    }
+}
+
+fn body_options(b: &BodyArgs) -> Result<Option<BodyOptions>> {
+    if b.body_frame.is_none() && !b.body_scale && !b.mirror {
+        return Ok(None);
+    }
+    let frame = match &b.body_frame {
+        None => None,
+        Some(s) => match s.split(',').map(str::trim).collect::<Vec<_>>().as_slice() {
+            [a, c] if !a.is_empty() && !c.is_empty() => Some(((*a).to_owned(), (*c).to_owned())),
+            _ => {
+                return Err(usage(format!(
+                    "--body-frame `{s}` is not two joints J1,J2 (e.g. L_shoulder,R_shoulder)"
+                )));
+            }
+        },
+    };
+    let opts = BodyOptions {
+        frame,
+        up: parse_up(&b.up)?,
+        scale: b.body_scale,
+        mirror: b.mirror,
+    };
+    opts.validate().map_err(usage)?;
+    Ok(Some(opts))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<()> {
@@ -254,6 +312,22 @@ fn fit(a: &FitArgs) -> Result<()> {
         model.constraint_names().join(","),
         a.out.display()
     );
+    match &model.guard {
+        Some(g) => {
+            eprintln!("mimic-learner: selection: {}", g.reason);
+            if g.spacing > 0.0 {
+                eprintln!(
+                    "mimic-learner: the DCS is bounded to the training coefficients and blended into the nearest training demo beyond {:.3} (normalised constraint distance; fully at {:.3})",
+                    g.spacing,
+                    2.0 * g.spacing
+                );
+            }
+        }
+        None => eprintln!(
+            "mimic-learner: selection: {:?}: the DCS generates, unbounded",
+            opts.selection
+        ),
+    }
     Ok(())
 }
 
@@ -306,7 +380,8 @@ fn generate(a: &GenerateArgs) -> Result<()> {
         samples: a.samples,
     };
     let method = match a.method.as_deref() {
-        None | Some("dcs") => Method::Dcs,
+        None => model.method(),
+        Some("dcs") => Method::Dcs,
         Some("mean-fit") => Method::MeanFit,
         Some("nearest") => Method::Nearest,
         Some(m) => {
@@ -315,9 +390,31 @@ fn generate(a: &GenerateArgs) -> Result<()> {
             )));
         }
     };
+    if model.options.body.is_some() {
+        eprintln!(
+            "mimic-learner: this model was fitted in the body frame (--body-frame/--body-scale/--mirror): --start, --end and the output are in it (origin at the chain's base, in units of the chain's length with --body-scale)"
+        );
+    }
     let g = model.generate_with(method, &req).code(MODEL)?;
     for w in &g.warnings {
         eprintln!("mimic-learner: warning: {w}");
+    }
+    let outside = model
+        .constraints
+        .iter()
+        .zip(&g.inputs)
+        .any(|(c, v)| *v < c.min || *v > c.max);
+    if outside {
+        eprintln!(
+            "mimic-learner: the nearest training demo is `{}`, at distance {:.3} (normalised constraints){}",
+            g.nearest.demo,
+            g.nearest.distance,
+            if g.blend > 0.0 {
+                format!("; the DCS gave way to its shape by {:.2}", g.blend)
+            } else {
+                String::new()
+            }
+        );
     }
     let mut head = vec![format!(
         "generated by mimic-learner from {} ({method:?})",
@@ -346,6 +443,24 @@ fn generate(a: &GenerateArgs) -> Result<()> {
             }
             write_file(&a.out, &text)?;
         }
+    }
+    if a.json {
+        let constraints: serde_json::Map<String, serde_json::Value> = model
+            .constraints
+            .iter()
+            .zip(&g.inputs)
+            .map(|(c, v)| (c.name.clone(), serde_json::json!(v)))
+            .collect();
+        let j = serde_json::json!({
+            "out": a.out.display().to_string(),
+            "method": g.method.name(),
+            "warnings": g.warnings,
+            "constraints": constraints,
+            "outside_training": outside,
+            "nearest_training": g.nearest,
+            "blend": g.blend,
+        });
+        println!("{j}");
     }
     Ok(())
 }
@@ -380,18 +495,17 @@ fn print_report(r: &CvReport, json: bool, gaps: &GapReport) -> Result<()> {
             r.repeats,
             r.constraints.join(",")
         ));
-        s.push_str(&format!(
-            "model (DCS): {:.3} ± {:.3} {}\nmean_fit:    {:.3} ± {:.3} {}\nnearest:     {:.3} ± {:.3} {}\n",
-            r.mean_error,
-            r.std_error,
-            r.unit,
-            r.baselines.mean_fit.mean_error,
-            r.baselines.mean_fit.std_error,
-            r.unit,
-            r.baselines.nearest.mean_error,
-            r.baselines.nearest.std_error,
-            r.unit
-        ));
+        let line = |name: &str, e: &eval::ErrorStats| {
+            format!(
+                "{name:<12} {:.3} ± {:.3} {} (median {:.3}, p90 {:.3}, worst {:.3})\n",
+                e.mean_error, e.std_error, r.unit, e.median_error, e.p90_error, e.max_error
+            )
+        };
+        let chose: Vec<String> = r.methods.iter().map(|(m, k)| format!("{m} {k}")).collect();
+        s.push_str(&line("model:", &r.model));
+        s.push_str(&line("mean_fit:", &r.baselines.mean_fit));
+        s.push_str(&line("nearest:", &r.baselines.nearest));
+        s.push_str(&format!("the model generated by: {}\n", chose.join(", ")));
         if let Some(t) = &r.truth_error {
             s.push_str(&format!(
                 "against the noise-free truth: model {:.3} ± {:.3}, mean_fit {:.3}, nearest {:.3}, noisy demos {:.3} {}\n",
@@ -451,6 +565,17 @@ fn print_report(r: &CvReport, json: bool, gaps: &GapReport) -> Result<()> {
 
 fn cv(a: &CvArgs) -> Result<()> {
     let (set, table, opts, gaps) = load_reporting(&a.data)?;
+    let set = match a.subset {
+        None => set,
+        Some(k) if (3..=set.len()).contains(&k) => eval::draw(&set, k, a.data.seed),
+        Some(k) => {
+            return Err(usage(format!(
+                "--subset {k} is not in 3..={} (the demos in {})",
+                set.len(),
+                a.data.demos.display()
+            )));
+        }
+    };
     let truth = match truth_path(&a.data.demos, a.truth.as_ref()) {
         Some(p) => Some(read_demos(&p, &data_read_opts(&a.data)?)?.0),
         None => None,
@@ -476,16 +601,54 @@ fn cv(a: &CvArgs) -> Result<()> {
     print_report(&r, a.json, &gaps)
 }
 
-fn synth_cmd(a: &SynthArgs) -> Result<()> {
-    let opts = SynthOptions {
-        class: match a.class {
-            ClassArg::Free => MovementClass::Free,
-            ClassArg::Obstacle => MovementClass::Obstacle,
-            ClassArg::Grasp => MovementClass::Grasp,
-        },
+fn synth_strokes(a: &SynthArgs) -> Result<()> {
+    let Some(name) = &a.stroke else {
+        return Err(usage(format!(
+            "--class strokes needs --stroke NAME ({})",
+            Stroke::ALL.map(Stroke::name).join(", ")
+        )));
+    };
+    if a.fps.is_some() {
+        return Err(usage("--fps does not apply to strokes (30 frames/s)"));
+    }
+    let s = strokes(&StrokeOptions {
+        stroke: Stroke::from_name(name).code(USAGE)?,
         count: a.samples,
         seed: a.seed,
-        noise_deg: a.noise,
+        noise: a.noise.unwrap_or(0.005),
+    })
+    .code(USAGE)?;
+    let mut heads: Vec<&str> = s.comments.iter().map(String::as_str).collect();
+    demos::write_points_csv(&a.out, &s.demos, &heads).code(OUTPUT)?;
+    let tpath = a.out.with_extension("truth.csv");
+    heads.push("NOISE-FREE TRUTH of the demos of the same ids");
+    demos::write_points_csv(&tpath, &s.truth, &heads).code(OUTPUT)?;
+    eprintln!(
+        "mimic-learner: wrote {} SYNTHETIC `{name}` strokes to {}, noise-free truth to {}",
+        s.demos.len(),
+        a.out.display(),
+        tpath.display()
+    );
+    Ok(())
+}
+
+fn synth_cmd(a: &SynthArgs) -> Result<()> {
+    let class = match a.class {
+        ClassArg::Free => MovementClass::Free,
+        ClassArg::Obstacle => MovementClass::Obstacle,
+        ClassArg::Grasp => MovementClass::Grasp,
+        ClassArg::Strokes => return synth_strokes(a),
+    };
+    if a.stroke.is_some() {
+        return Err(usage("--stroke is only for --class strokes"));
+    }
+    let opts = SynthOptions {
+        class,
+        count: a.samples,
+        seed: a.seed,
+        noise_deg: a
+            .noise
+            .unwrap_or(mimic_human::synth::PAPER_TRACKER_NOISE_DEG),
         fps: a.fps,
     };
     let s = synth::generate(&opts).code(USAGE)?;
@@ -510,13 +673,42 @@ fn synth_cmd(a: &SynthArgs) -> Result<()> {
 }
 
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
-    let model = read_model(&a.model)?;
-    // A chain model's joints are the ones whose drop-outs count.
+    let mut model = read_model(&a.model)?;
+    if a.mirror {
+        if model.joints.is_empty() {
+            return Err(usage("--mirror is for chain models"));
+        }
+        model.options.body.get_or_insert_with(|| BodyOptions {
+            scale: false,
+            ..BodyOptions::default()
+        });
+        if let Some(b) = model.options.body.as_mut() {
+            b.mirror = !b.mirror;
+        }
+    }
+    if let Some(up) = &a.up {
+        let Some(body) = model.options.body.as_mut().filter(|b| b.frame.is_some()) else {
+            return Err(usage(
+                "--up is for a model fitted with --body-frame (its test demos are turned into the body frame by it)",
+            ));
+        };
+        body.up = parse_up(up)?;
+        body.validate().map_err(usage)?;
+    }
+    // A chain model's joints (and its body frame's) are the ones read.
     let ro = read_opts(a.fps, &a.gaps)?;
     let ro = if model.joints.is_empty() {
         ro
     } else {
-        ro.with_joints(&model.joints)
+        let mut joints = model.joints.clone();
+        if let Some((j1, j2)) = model.options.body.as_ref().and_then(|b| b.frame.clone()) {
+            for j in [j1, j2] {
+                if !joints.contains(&j) {
+                    joints.push(j);
+                }
+            }
+        }
+        ro.with_joints(&joints)
     };
     let (set, gaps) = read_demos(&a.demos, &ro)?;
     let table = match &a.constraints {
