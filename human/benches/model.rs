@@ -1,6 +1,8 @@
-//! The human model: fit time for 100 and 350 demos (synthetic free reaches,
-//! 50 samples, the default training-only DCS search) and the time to generate
-//! one trajectory. `cargo bench -p mimic-human --bench model`.
+//! The human model: fit time for 6, 100 and 350 demos (synthetic free
+//! reaches, 50 samples) with the search selection (the DCS settings by
+//! coefficient error) and the guarded one (the default: held-out generated
+//! movements, nested leave-one-out at 6 demos) side by side, and the time to
+//! generate one trajectory by each. `cargo bench -p mimic-human --bench model`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::collections::BTreeMap;
@@ -8,7 +10,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use mimic_human::demos::DemoSet;
-use mimic_human::model::{FitOptions, GenerateRequest, HumanModel};
+use mimic_human::model::{FitOptions, GenerateRequest, HumanModel, Selection};
 use mimic_human::synth::{self, MovementClass, SynthOptions};
 
 fn set(count: usize) -> synth::SynthSet {
@@ -24,20 +26,25 @@ fn set(count: usize) -> synth::SynthSet {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("human_model");
     g.sample_size(10);
-    for n in [100, 350] {
+    let with = |selection| FitOptions {
+        selection,
+        ..FitOptions::default()
+    };
+    for n in [6, 100, 350] {
         let s = DemoSet::Chains(set(n).demos);
-        g.bench_function(format!("fit_{n}"), |b| {
-            b.iter(|| HumanModel::fit(black_box(&s), None, &FitOptions::default(), 1).unwrap())
-        });
+        for (name, sel) in [
+            ("search", Selection::Search),
+            ("guarded", Selection::Guarded),
+        ] {
+            g.bench_function(format!("fit_{n}_{name}"), |b| {
+                b.iter(|| HumanModel::fit(black_box(&s), None, &with(sel), 1).unwrap())
+            });
+        }
     }
     let s = set(100);
-    let m = HumanModel::fit(
-        &DemoSet::Chains(s.demos.clone()),
-        None,
-        &FitOptions::default(),
-        1,
-    )
-    .unwrap();
+    let fit =
+        |sel| HumanModel::fit(&DemoSet::Chains(s.demos.clone()), None, &with(sel), 1).unwrap();
+    let (m, search) = (fit(Selection::Guarded), fit(Selection::Search));
     let d = &s.truth[5];
     let req = GenerateRequest {
         start: d.frames[0].clone(),
@@ -46,8 +53,11 @@ fn bench(c: &mut Criterion) {
         samples: None,
     };
     g.sample_size(50);
-    g.bench_function("generate_one", |b| {
+    g.bench_function("generate_one_guarded", |b| {
         b.iter(|| m.generate(black_box(&req)).unwrap())
+    });
+    g.bench_function("generate_one_search", |b| {
+        b.iter(|| search.generate(black_box(&req)).unwrap())
     });
     g.finish();
 }

@@ -78,6 +78,11 @@ pub struct AlignOptions {
     pub reference: usize,
     /// Most descent steps of one pairwise fit, ≥ 1. Default 200.
     pub max_fit_iterations: usize,
+    /// The largest scale a direction fit may use, and the smallest its
+    /// inverse (`None`: unbounded, the paper's). Bounds how far a placement
+    /// may stretch a shape's turning to meet a requested start and end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_scale: Option<f64>,
 }
 
 impl Default for AlignOptions {
@@ -89,6 +94,7 @@ impl Default for AlignOptions {
             tolerance: 1e-9,
             reference: 0,
             max_fit_iterations: 200,
+            max_scale: None,
         }
     }
 }
@@ -107,6 +113,15 @@ impl AlignOptions {
             return Err(HumanError::BadOption {
                 field: "max_iterations / max_fit_iterations",
                 value: self.max_iterations.min(self.max_fit_iterations) as f64,
+                allowed: "[1, inf)",
+            });
+        }
+        if let Some(m) = self.max_scale
+            && !(m >= 1.0 && m.is_finite())
+        {
+            return Err(HumanError::BadOption {
+                field: "max_scale",
+                value: m,
                 allowed: "[1, inf)",
             });
         }
@@ -381,7 +396,8 @@ pub fn fit_directions(
             let delta = -ch.solve(&jte);
             let omega = Vector3::new(delta[0], delta[1], delta[2]);
             let new_rot = Rotation3::new(omega) * rot;
-            let new_log_s = log_s + delta[3];
+            let bound = opts.max_scale.map_or(f64::INFINITY, f64::ln);
+            let new_log_s = (log_s + delta[3]).clamp(-bound, bound);
             let new_c = cost(&terms, &new_rot, new_log_s.exp());
             if new_c < c {
                 let step = delta.amax();

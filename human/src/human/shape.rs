@@ -412,6 +412,18 @@ impl ShapeModel {
         start: &[Vector3<f64>],
         end: &[Vector3<f64>],
     ) -> Result<Vec<Vec<Vector3<f64>>>, HumanError> {
+        self.place_chain_with(canonical, start, end, &self.align)
+    }
+
+    /// [`ShapeModel::place_chain`] under other alignment options (e.g. a
+    /// bounded scale, [`AlignOptions::max_scale`]).
+    pub fn place_chain_with(
+        &self,
+        canonical: &DirectionPath,
+        start: &[Vector3<f64>],
+        end: &[Vector3<f64>],
+        align: &AlignOptions,
+    ) -> Result<Vec<Vec<Vector3<f64>>>, HumanError> {
         let ShapeKind::Chain { links } = &self.kind else {
             return Err(self.wrong_kind());
         };
@@ -419,7 +431,7 @@ impl ShapeModel {
         let dirs = DirectionPath::from_frames(&ends, links)?;
         let lengths = links.lengths(&ends[..1])?;
         let (_, placed) =
-            fit_directions_to_endpoints(canonical, dirs.sample(0), dirs.sample(1), &self.align)?;
+            fit_directions_to_endpoints(canonical, dirs.sample(0), dirs.sample(1), align)?;
         placed.to_frames(links, start[0], &lengths)
     }
 

@@ -316,6 +316,25 @@ impl HumanModel {
             Shape::Directions(d) => {
                 let mut frames = if self.is_effector_request(start, end) {
                     self.place_effector(&d, &start[0], &end[0])?
+                } else if self.guard.is_some() {
+                    // No link may sweep more than PLACEMENT_MAX_TURN from its
+                    // first direction: the paper's placement stretches a
+                    // shape that turns little without limit, until its links
+                    // wrap round.
+                    let first = d.sample(0);
+                    let turn = (1..d.samples())
+                        .flat_map(|k| {
+                            d.sample(k)
+                                .iter()
+                                .zip(first)
+                                .map(|(u, v)| crate::human::angle_between(u, v))
+                        })
+                        .fold(0.0, f64::max);
+                    let align = crate::human::AlignOptions {
+                        max_scale: (turn > 0.0).then(|| (PLACEMENT_MAX_TURN / turn).max(1.0)),
+                        ..self.shape.align
+                    };
+                    self.shape.place_chain_with(&d, start, end, &align)?
                 } else {
                     self.shape.place_chain(&d, start, end)?
                 };

@@ -28,12 +28,21 @@
 //! and end unless the request names them explicitly.
 //!
 //! # Choices (documented, measured in EVALUATION.md)
-//! - **DCS smoothing** is chosen on the training demos only (dcs.md, last
-//!   paragraph): every candidate of [`FitOptions::candidates`] is scored by
-//!   `inner_folds`-fold cross-validation *within the training set* (RMS error
-//!   of the held-out `b`, which by the orthonormality of the PCA equals the
-//!   error of the reconstructed features), and the best is refitted on all
-//!   training demos. Test folds are never seen.
+//! - **What generates** is chosen on the training demos only, by
+//!   [`FitOptions::selection`]: [`Selection::Guarded`] (the default, see
+//!   `select.rs`) scores the DCS variants and the baselines by held-out
+//!   generated movements and bounds the DCS; [`Selection::Paper`] and
+//!   [`Selection::Search`] keep the DCS, choosing its smoothing as below.
+//! - **DCS smoothing** (paper and search selections) is chosen on the training
+//!   demos only (dcs.md, last paragraph): every candidate of
+//!   [`FitOptions::candidates`] is scored by `inner_folds`-fold
+//!   cross-validation *within the training set* (RMS error of the held-out
+//!   `b`, which by the orthonormality of the PCA equals the error of the
+//!   reconstructed features), and the best is refitted on all training demos.
+//!   Test folds are never seen.
+//! - **Bodies** (chains, [`FitOptions::body`]): each demo can be taken into its
+//!   person's body frame first ([`body`]), so that a model of one person
+//!   generates for another.
 //! - **The number of PCA components** is chosen on the training demos by
 //!   explained variance ([`ShapeOptions::components`], default 95 %, the
 //!   paper's rule, eq. 3); in cross-validation each fold chooses its own.
@@ -282,7 +291,8 @@ pub enum Selection {
     /// by [`GUARD_MARGIN`], and for constraints farther from every training
     /// demo than the median spacing of the training demos it is blended
     /// towards the nearest training demo's shape, reaching it at twice that
-    /// distance.
+    /// distance. Chains placed on full poses turn no link by more than
+    /// [`PLACEMENT_MAX_TURN`].
     #[default]
     Guarded,
 }
@@ -294,6 +304,14 @@ pub const LOO_MAX_DEMOS: usize = 20;
 /// The explained-variance levels [`Selection::Guarded`] tries below the
 /// option's own ([`ShapeOptions::components`]).
 pub const GUARD_LEVELS: [f64; 3] = [0.5, 0.8, 0.9];
+
+/// A guarded chain model places a shape on full start and end poses so that
+/// no link turns more than this from its first direction (150°, beyond the
+/// range of any human joint in one movement): the paper's placement (§2.4)
+/// scales a shape's turning to meet the requested start and end, and a shape
+/// that turns little, asked to turn much, is stretched until its links wrap
+/// round.
+pub const PLACEMENT_MAX_TURN: f64 = 150.0 * std::f64::consts::PI / 180.0;
 
 /// The weights of the shrunk nearest demo [`Selection::Guarded`] tries.
 pub const SHRINK_WEIGHTS: [f64; 3] = [0.25, 0.5, 0.75];
