@@ -105,7 +105,7 @@ use crate::perception::FourCornerMap;
 use mimic_human::demos::{self, Axes, ConstraintTable, DemoError, DemoSet, PointDemo, ReadOptions};
 use mimic_human::human::ShapeOptions;
 use mimic_human::model::{
-    DemoKind, Endpoints, FitOptions, GenerateRequest, HumanModel, ModelError, Trajectory,
+    DemoKind, Endpoints, FitOptions, GenerateRequest, HumanModel, ModelError, Selection, Trajectory,
 };
 use mimic_human::synth::SynthError;
 use mimic_human::synth::table::{self, Across, TableObstacleOptions};
@@ -1125,6 +1125,12 @@ fn fit_points_model(
         inner_folds: opts.inner_folds,
         synthetic: opts.synthetic.clone(),
         unit: IMAGE_UNIT.to_owned(),
+        // The DCS, not the guarded choice: a path must go round its obstacle,
+        // which only the DCS's dependence on the obstacle gives. The guarded
+        // selection scores shape error alone, and with the table's spread
+        // demos it may choose the mean fit, a path through the obstacle. The
+        // transfer evaluation (EVALUATION.md) was measured with this model.
+        selection: Selection::Search,
         ..FitOptions::default()
     };
     Ok(HumanModel::fit(
