@@ -4,7 +4,7 @@
 //! With [`BodyOptions`] in [`FitOptions::body`], every chain demo the model
 //! fits, is evaluated on or is asked about is first mapped into its person's
 //! **body frame** (applied by [`HumanModel::fit`], by
-//! [`eval::evaluate`](super::eval::evaluate) and by
+//! [`eval::evaluate`] and by
 //! [`cross_validate`](super::eval::cross_validate) to test demos and truth
 //! alike):
 //! - **origin** at the chain's base joint (the first joint of the chain, e.g.
