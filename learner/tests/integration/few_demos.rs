@@ -310,3 +310,57 @@ fn a_body_frame_model_generates_for_a_turned_bigger_person() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("along the vertical"), "{err}");
 }
+
+#[test]
+fn a_reader_that_goes_away_is_not_a_crash() {
+    let d = tmp("pipe");
+    ok(
+        &d,
+        &[
+            "synth",
+            "--class",
+            "strokes",
+            "--stroke",
+            "u",
+            "--samples",
+            "5",
+            "--out",
+            "u.csv",
+        ],
+    );
+    ok(
+        &d,
+        &[
+            "fit",
+            "--demos",
+            "u.csv",
+            "--samples",
+            "20",
+            "--out",
+            "m.json",
+        ],
+    );
+    // `mimic-learner cv ... | head -0`: stdout closed before anything is
+    // written.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mimic-learner"))
+        .current_dir(&d)
+        .args([
+            "cv",
+            "--demos",
+            "u.csv",
+            "--folds",
+            "5",
+            "--samples",
+            "20",
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
+}

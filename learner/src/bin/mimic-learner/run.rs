@@ -460,9 +460,20 @@ fn generate(a: &GenerateArgs) -> Result<()> {
             "nearest_training": g.nearest,
             "blend": g.blend,
         });
-        println!("{j}");
+        print_out(&format!("{j}\n"))?;
     }
     Ok(())
+}
+
+/// `text` on stdout. A reader that has gone (`| head`) is not an error: a
+/// filter's output that nobody reads is simply dropped, as other Unix tools
+/// do; any other failure to write is exit 4.
+fn print_out(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("writing to stdout").code(OUTPUT),
+    }
 }
 
 /// The truth file to use: given, or `<stem>.truth.csv` beside synthetic demos.
@@ -479,7 +490,6 @@ fn truth_path(demos: &Path, given: Option<&PathBuf>) -> Option<PathBuf> {
 }
 
 fn print_report(r: &CvReport, json: bool, gaps: &GapReport) -> Result<()> {
-    let mut out = std::io::stdout().lock();
     let text = if json {
         with_gaps(r, gaps)?
     } else {
@@ -560,7 +570,7 @@ fn print_report(r: &CvReport, json: bool, gaps: &GapReport) -> Result<()> {
         ));
         s
     };
-    writeln!(out, "{text}").code(OUTPUT)
+    print_out(&format!("{text}\n"))
 }
 
 fn cv(a: &CvArgs) -> Result<()> {
@@ -769,9 +779,9 @@ fn segment(a: &SegmentArgs) -> Result<()> {
     if a.json {
         let text = report.to_string();
         eprintln!("mimic-learner: {}", text.lines().next().unwrap_or_default());
-        println!("{}", with_gaps(&report, &gaps)?);
+        print_out(&format!("{}\n", with_gaps(&report, &gaps)?))?;
     } else {
-        print!("{report}");
+        print_out(&report.to_string())?;
     }
     Ok(())
 }
