@@ -89,6 +89,11 @@ trait BackendUnderTest: Sized {
     fn daemon(&self) -> &Daemon;
     /// One line for assertion messages.
     fn describe(&self) -> String;
+    /// Cycles so far in which the arm got no setpoint in time and held the
+    /// last one (the UDP arm's missed replies; never for the sim).
+    fn held_cycles(&self) -> u64 {
+        0
+    }
 }
 
 fn realtime_flags(backend: &str, robot: Option<SocketAddr>) -> Vec<String> {
@@ -193,6 +198,10 @@ impl BackendUnderTest for UdpBackendDaemon {
         let arm = self.emulator.as_ref().map(EmulatorHandle::stats);
         format!("{}; emulator: {arm:?}", self.daemon.describe())
     }
+
+    fn held_cycles(&self) -> u64 {
+        self.emulator().stats().missed_replies
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -219,6 +228,9 @@ struct Following {
     worst: Joints,
     max_speed: Joints,
     samples: u64,
+    /// Cycles the arm held a setpoint because the next came late: each
+    /// delays the setpoint by one more cycle, at most.
+    held: u64,
 }
 
 impl Following {
@@ -230,12 +242,15 @@ impl Following {
         }
     }
 
-    /// `v_max·(2ζ/ω + DELAY_CYCLES·dt)` per joint: the lag of a critically
-    /// damped second-order servo is the velocity convolved with the kernel
-    /// `e^{-ωt}(1 + ωt) ≥ 0`, whose integral is `2ζ/ω`; plus a transport
-    /// delay; plus 1 µrad of settling residue.
+    /// `v_max·(2ζ/ω + (DELAY_CYCLES + held)·dt)` per joint: the lag of a
+    /// critically damped second-order servo is the velocity convolved with
+    /// the kernel `e^{-ωt}(1 + ωt) ≥ 0`, whose integral is `2ζ/ω`; plus a
+    /// transport delay, one cycle longer for every setpoint the arm held
+    /// because the next came late (a preempted VM); plus 1 µrad of settling
+    /// residue.
     fn bound(&self, j: usize) -> f64 {
-        self.max_speed[j] * (2.0 * SERVO_DAMPING / SERVO_OMEGA + DELAY_CYCLES * DT) * 1.02 + 1e-6
+        let delay = DELAY_CYCLES + self.held as f64;
+        self.max_speed[j] * (2.0 * SERVO_DAMPING / SERVO_OMEGA + delay * DT) * 1.02 + 1e-6
     }
 
     fn check(&self, what: &str) -> f64 {
@@ -243,11 +258,12 @@ impl Following {
         for j in 0..NUM_JOINTS {
             assert!(
                 self.worst[j] <= self.bound(j),
-                "{what}: joint {} lagged {:.6} rad, the servo model allows {:.6} at {:.4} rad/s",
+                "{what}: joint {} lagged {:.6} rad, the servo model allows {:.6} at {:.4} rad/s ({} setpoints held)",
                 j + 1,
                 self.worst[j],
                 self.bound(j),
-                self.max_speed[j]
+                self.max_speed[j],
+                self.held
             );
             if self.bound(j) > 1e-5 {
                 worst_ratio = worst_ratio.max(self.worst[j] / self.bound(j));
@@ -385,6 +401,7 @@ fn setpoints_are_followed_within_the_servo_lag<B: BackendUnderTest>() {
     let mut client = b.daemon().client().unwrap();
     let mut audit = LimitAudit::new();
     let mut following = Following::default();
+    let held = b.held_cycles();
     for (duration, target) in [
         (1.0, [0.70, 0.10]),
         (0.8, [0.60, -0.10]),
@@ -412,6 +429,7 @@ fn setpoints_are_followed_within_the_servo_lag<B: BackendUnderTest>() {
             max_diff(&last.joints, &last.setpoint)
         );
     }
+    following.held = b.held_cycles() - held;
     let ratio = following.check(&format!("{:?}", B::KIND));
     assert_eq!(audit.violation_count(), 0, "{}", audit.summary());
     let worst = following.worst.iter().fold(0.0, |m: f64, v| m.max(*v));
