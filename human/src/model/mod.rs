@@ -225,6 +225,18 @@ pub struct Candidate {
 }
 
 impl Candidate {
+    /// The settings of `config` that a candidate varies (the inverse of
+    /// [`Candidate::apply`]).
+    pub fn of(config: &DcsConfig) -> Self {
+        Self {
+            output: config.output,
+            width_factor: config.width_factor,
+            support: config.support,
+            max_units: config.max_units,
+            target_error: config.target_error,
+        }
+    }
+
     /// `base` with these settings.
     pub fn apply(&self, base: &DcsConfig) -> DcsConfig {
         DcsConfig {

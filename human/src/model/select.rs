@@ -278,13 +278,7 @@ pub(super) fn fit_guarded(
     let n = demos.len();
     let q = prepared.shape.shape.pca.len();
     let candidates = if opts.candidates.is_empty() {
-        vec![Candidate {
-            output: opts.dcs.output,
-            width_factor: opts.dcs.width_factor,
-            support: opts.dcs.support,
-            max_units: opts.dcs.max_units,
-            target_error: opts.dcs.target_error,
-        }]
+        vec![Candidate::of(&opts.dcs)]
     } else {
         opts.candidates.clone()
     };
